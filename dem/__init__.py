@@ -1,0 +1,32 @@
+"""grainlab.dem: a Numba soft-sphere discrete element solver.
+
+Public API (see DESIGN.md): :class:`Material`, :class:`LinearSpringDashpot`,
+:class:`HertzMindlin`, :class:`Particles`, :class:`PlaneWall`,
+:class:`Domain`, :class:`DemSolver`, and the modules :mod:`dem.io`,
+:mod:`dem.restitution`, :mod:`dem.timestep`, :mod:`dem.neighbours`.
+All quantities are SI.
+"""
+
+from . import _config  # noqa: F401  (sets the threading layer first)
+from .contact_models import HertzMindlin, LinearSpringDashpot
+from .errors import DemInputError, SimulationDiverged, TimeStepError
+from .material import Material, PairProperties, mix
+from .particles import Particles
+from .solver import Contacts, DemSolver
+from .walls import Domain, PlaneWall
+
+__all__ = [
+    "Contacts",
+    "DemInputError",
+    "DemSolver",
+    "Domain",
+    "HertzMindlin",
+    "LinearSpringDashpot",
+    "Material",
+    "PairProperties",
+    "Particles",
+    "PlaneWall",
+    "SimulationDiverged",
+    "TimeStepError",
+    "mix",
+]

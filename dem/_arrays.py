@@ -1,0 +1,86 @@
+"""NamedTuples that group the arrays handed to the kernels (one argument per group)."""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+
+class ParticleArrays(NamedTuple):
+    """Per-particle state in solver order (see ``DemSolver.ids``).
+
+    x, v, w, f, t : (n, 3) float64 -- position [m], velocity [m/s], angular
+    velocity [rad/s], force [N], torque [N m]; radius, mass, inv_mass,
+    inv_inertia : (n,) float64; material : (n,) int64; free : (n,) bool (not
+    frozen); ext_f, ext_t : (n, 3) float64, external force [N] and torque
+    [N m] filled by outside code; x_ref : (n, 3) positions at the last list
+    build; image : (n, 3) int64 periodic image counts; acc : (n, 4) float64
+    cumulative energy dissipated by normal damping, tangential damping and
+    sliding, rolling resistance, and work of external forces [J].
+    """
+
+    x: np.ndarray
+    v: np.ndarray
+    w: np.ndarray
+    f: np.ndarray
+    t: np.ndarray
+    radius: np.ndarray
+    mass: np.ndarray
+    inv_mass: np.ndarray
+    inv_inertia: np.ndarray
+    material: np.ndarray
+    free: np.ndarray
+    ext_f: np.ndarray
+    ext_t: np.ndarray
+    x_ref: np.ndarray
+    image: np.ndarray
+    acc: np.ndarray
+
+
+class PairList(NamedTuple):
+    """Half Verlet list in CSR form with per-entry contact history.
+
+    start : (n + 1,) int64; nbr : (capacity,) int64 partner ids; hist :
+    (capacity, 3) float64 tangential elastic force on the row particle [N];
+    roll : (capacity, 3) or (0, 3) float64 EPSD rolling torque [N m].
+    """
+
+    start: np.ndarray
+    nbr: np.ndarray
+    hist: np.ndarray
+    roll: np.ndarray
+
+
+class WallList(NamedTuple):
+    """Particle-wall candidate contacts, CSR by particle (``cols`` are wall ids)."""
+
+    start: np.ndarray
+    cols: np.ndarray
+    hist: np.ndarray
+    roll: np.ndarray
+
+
+class WallArrays(NamedTuple):
+    """Plane walls: point, unit normal, velocity (w, 3); material (w,) int64;
+    force, torque (w, 3) on the wall [N], [N m] about ``point``; moved (w,)
+    distance travelled since the last list build [m]; work (w,) cumulative
+    work done by the wall on the particles [J]."""
+
+    point: np.ndarray
+    normal: np.ndarray
+    velocity: np.ndarray
+    material: np.ndarray
+    force: np.ndarray
+    torque: np.ndarray
+    moved: np.ndarray
+    work: np.ndarray
+
+
+class DomainArrays(NamedTuple):
+    """Periodicity: lo, length, half (3,) float64 [m]; periodic (3,) bool."""
+
+    lo: np.ndarray
+    length: np.ndarray
+    half: np.ndarray
+    periodic: np.ndarray

@@ -1,0 +1,239 @@
+"""Contact law kernel: one pair of bodies, shared by particle-particle and wall contacts.
+
+Only ``@njit`` functions over scalars, tuples and arrays. The layout of the
+flag vector and of a row of the parameter table is defined here (and packed
+by :mod:`dem.contact_models`).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from ._config import HOT
+
+# flag vector
+F_LAW, F_DAMP_MODE, F_CLAMP, F_ROLLING = 0, 1, 2, 3
+N_FLAGS = 4
+LAW_LINEAR, LAW_HERTZ = 0, 1
+DAMP_RATIO, DAMP_RATE = 0, 1
+ROLL_NONE, ROLL_CONSTANT, ROLL_EPSD = 0, 1, 2
+
+# parameter row: linear law k_n, k_t [N/m]; Hertz law E*, G* [Pa]; damping
+# ratios zeta_n, zeta_t [-] or rates gamma_n, gamma_t [1/s]; mu, mu_r [-];
+# EPSD rolling stiffness factor [-] and damping ratio [-]
+P_KN, P_KT, P_DAMP_N, P_DAMP_T, P_MU, P_MU_ROLL, P_ROLL_K, P_ROLL_DAMP = range(8)
+N_PARAMS = 8
+
+
+@njit(**HOT)
+def _rotate_into_plane(hx, hy, hz, nx, ny, nz):
+    """Project a history vector onto the plane normal to n, keeping its length."""
+    h2 = hx * hx + hy * hy + hz * hz
+    if h2 == 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    hn = hx * nx + hy * ny + hz * nz
+    px = hx - hn * nx
+    py = hy - hn * ny
+    pz = hz - hn * nz
+    p2 = px * px + py * py + pz * pz
+    if p2 == 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    s = math.sqrt(h2 / p2)
+    return px * s, py * s, pz * s, h2
+
+
+@njit(**HOT)
+def contact_force(flags, prm, nx, ny, nz, delta, r_eff, m_eff, i_roll, arm_i, arm_j,
+                  dvx, dvy, dvz, wi, wj, hist, roll, k, dt, update):
+    """Force and torques of one contact.
+
+    Parameters
+    ----------
+    flags : (N_FLAGS,) int64;  prm : (N_PARAMS,) float64
+        Contact law and pair parameters (module constants).
+    nx, ny, nz : float
+        Unit normal pointing from body j to body i.
+    delta : float [m]
+        Overlap, > 0.
+    r_eff, m_eff : float [m], [kg]
+        Effective radius and mass.
+    i_roll : float [kg m^2]
+        Effective rolling inertia (EPSD damping only).
+    arm_i, arm_j : float [m]
+        Distances from the centres of i and j to the contact point.
+    dvx, dvy, dvz : float [m/s]
+        v_i - v_j (centre velocities).
+    wi, wj : tuple of 3 float [rad/s]
+        Angular velocities.
+    hist : (n, 3) float64 [N]
+        Tangential elastic force on i, per contact; row ``k`` is read and,
+        when ``update``, rotated, incremented, capped and written back.
+    roll : (n, 3) float64 [N m]
+        EPSD rolling torque on i, per contact (unused otherwise).
+    dt : float [s]
+    update : bool
+        False for a force evaluation that must not advance the history.
+
+    Returns
+    -------
+    tuple
+        ``(fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, d_n, d_t, d_r)``: force on i
+        (on j it is the opposite) [N], torques on i and j [N m], energy
+        dissipated during this step by normal damping, tangential damping and
+        sliding, and rolling resistance [J].
+    """
+    # velocity of i relative to j at the contact point: v_i - v_j - (a_i w_i + a_j w_j) x n
+    sx = arm_i * wi[0] + arm_j * wj[0]
+    sy = arm_i * wi[1] + arm_j * wj[1]
+    sz = arm_i * wi[2] + arm_j * wj[2]
+    vrx = dvx - (sy * nz - sz * ny)
+    vry = dvy - (sz * nx - sx * nz)
+    vrz = dvz - (sx * ny - sy * nx)
+    vn = vrx * nx + vry * ny + vrz * nz
+    vtx = vrx - vn * nx
+    vty = vry - vn * ny
+    vtz = vrz - vn * nz
+
+    if flags[F_LAW] == LAW_LINEAR:
+        kn = prm[P_KN]
+        kt = prm[P_KT]
+        f_el = kn * delta
+    else:
+        root = math.sqrt(r_eff * delta)
+        kn = 2.0 * prm[P_KN] * root  # tangent stiffness dF/d(delta)
+        kt = 8.0 * prm[P_KT] * root  # Mindlin no-slip
+        f_el = (2.0 / 3.0) * kn * delta  # = 4/3 E* sqrt(R*) delta^1.5
+    if flags[F_DAMP_MODE] == DAMP_RATE:
+        cn = m_eff * prm[P_DAMP_N]
+        ct = m_eff * prm[P_DAMP_T]
+    else:
+        cn = 2.0 * prm[P_DAMP_N] * math.sqrt(m_eff * kn)
+        ct = 2.0 * prm[P_DAMP_T] * math.sqrt(m_eff * kt)
+    fn = f_el - cn * vn
+    if flags[F_CLAMP] != 0 and fn < 0.0:
+        fn = 0.0
+    d_n = (f_el - fn) * vn * dt
+
+    # tangential: elastic predictor, plastic (Coulomb) corrector
+    hx, hy, hz, h2_old = _rotate_into_plane(hist[k, 0], hist[k, 1], hist[k, 2], nx, ny, nz)
+    if update:
+        hx -= kt * vtx * dt
+        hy -= kt * vty * dt
+        hz -= kt * vtz * dt
+    ftx = hx - ct * vtx
+    fty = hy - ct * vty
+    ftz = hz - ct * vtz
+    ft2 = ftx * ftx + fty * fty + ftz * ftz
+    fmax = prm[P_MU] * abs(fn)
+    if ft2 > fmax * fmax:
+        ratio = fmax / math.sqrt(ft2)
+        ftx *= ratio
+        fty *= ratio
+        ftz *= ratio
+        hx = ftx + ct * vtx
+        hy = fty + ct * vty
+        hz = ftz + ct * vtz
+    d_t = 0.0
+    if update:
+        hist[k, 0] = hx
+        hist[k, 1] = hy
+        hist[k, 2] = hz
+        d_t = -(ftx * vtx + fty * vty + ftz * vtz) * dt
+        if kt > 0.0:
+            d_t -= (hx * hx + hy * hy + hz * hz - h2_old) / (2.0 * kt)
+
+    # torques of the tangential force about the centres: -a (n x F_t)
+    cx = ny * ftz - nz * fty
+    cy = nz * ftx - nx * ftz
+    cz = nx * fty - ny * ftx
+    tix = -arm_i * cx
+    tiy = -arm_i * cy
+    tiz = -arm_i * cz
+    tjx = -arm_j * cx
+    tjy = -arm_j * cy
+    tjz = -arm_j * cz
+
+    d_r = 0.0
+    rolling = flags[F_ROLLING]
+    if rolling != ROLL_NONE:
+        wrx = wi[0] - wj[0]
+        wry = wi[1] - wj[1]
+        wrz = wi[2] - wj[2]
+        wn = wrx * nx + wry * ny + wrz * nz
+        wrx -= wn * nx
+        wry -= wn * ny
+        wrz -= wn * nz
+        mlim = prm[P_MU_ROLL] * r_eff * abs(fn)
+        mx = 0.0
+        my = 0.0
+        mz = 0.0
+        if rolling == ROLL_CONSTANT:
+            # Ai et al. (2011) type A: constant directional torque
+            wmag = math.sqrt(wrx * wrx + wry * wry + wrz * wrz)
+            if wmag > 0.0:
+                mx = -mlim * wrx / wmag
+                my = -mlim * wry / wmag
+                mz = -mlim * wrz / wmag
+            d_r = -(mx * wrx + my * wry + mz * wrz) * dt
+        else:
+            # Ai et al. (2011) type C (EPSD): eqs. 11-15
+            kr = prm[P_ROLL_K] * prm[P_MU_ROLL] ** 2 * r_eff * r_eff * kn
+            ex, ey, ez, m2_old = _rotate_into_plane(roll[k, 0], roll[k, 1], roll[k, 2],
+                                                    nx, ny, nz)
+            if update:
+                ex -= kr * wrx * dt
+                ey -= kr * wry * dt
+                ez -= kr * wrz * dt
+            e2 = ex * ex + ey * ey + ez * ez
+            cr = 0.0
+            if e2 > mlim * mlim:
+                ratio = mlim / math.sqrt(e2)
+                ex *= ratio
+                ey *= ratio
+                ez *= ratio
+            else:
+                cr = prm[P_ROLL_DAMP] * 2.0 * math.sqrt(i_roll * kr)
+            mx = ex - cr * wrx
+            my = ey - cr * wry
+            mz = ez - cr * wrz
+            if update:
+                roll[k, 0] = ex
+                roll[k, 1] = ey
+                roll[k, 2] = ez
+                d_r = -(mx * wrx + my * wry + mz * wrz) * dt
+                if kr > 0.0:
+                    d_r -= (ex * ex + ey * ey + ez * ez - m2_old) / (2.0 * kr)
+        tix += mx
+        tiy += my
+        tiz += mz
+        tjx -= mx
+        tjy -= my
+        tjz -= mz
+
+    fx = fn * nx + ftx
+    fy = fn * ny + fty
+    fz = fn * nz + ftz
+    return fx, fy, fz, tix, tiy, tiz, tjx, tjy, tjz, d_n, d_t, d_r
+
+
+@njit(**HOT)
+def elastic_energy(flags, prm, delta, r_eff, hx, hy, hz, ex, ey, ez):
+    """Energy stored in one contact [J]: normal spring, tangential and rolling springs."""
+    if flags[F_LAW] == LAW_LINEAR:
+        kn = prm[P_KN]
+        kt = prm[P_KT]
+        u = 0.5 * kn * delta * delta
+    else:
+        root = math.sqrt(r_eff * delta)
+        kn = 2.0 * prm[P_KN] * root
+        kt = 8.0 * prm[P_KT] * root
+        u = 0.4 * (2.0 / 3.0) * kn * delta * delta  # 8/15 E* sqrt(R*) delta^2.5
+    if kt > 0.0:
+        u += (hx * hx + hy * hy + hz * hz) / (2.0 * kt)
+    if flags[F_ROLLING] == ROLL_EPSD:
+        kr = prm[P_ROLL_K] * prm[P_MU_ROLL] ** 2 * r_eff * r_eff * kn
+        if kr > 0.0:
+            u += (ex * ex + ey * ey + ez * ez) / (2.0 * kr)
+    return u

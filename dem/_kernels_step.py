@@ -1,0 +1,410 @@
+"""Time-step kernels: contact forces, velocity Verlet integration, the step loop, diagnostics.
+
+Array groups (NamedTuples of :mod:`dem._arrays`) are passed whole. Results do
+not depend on the number of threads: parallel loops write one slot per
+particle; every sum over contacts runs in a fixed order.
+
+Status vector ``status`` (int64): ``[code, a, b, steps_done]`` with code
+``OK``, ``REBUILD`` (a particle moved more than half the skin: rebuild the
+lists, then resume the step at the force evaluation), ``NAN`` (particle a has
+a non-finite position) or ``OVERLAP`` (pair a, b -- b = -1 - wall for a wall --
+overlaps beyond the allowed fraction of the smaller radius).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit, prange
+
+from ._config import HOT, PARALLEL
+from ._kernels_contact import contact_force, elastic_energy
+
+OK, REBUILD, NAN, OVERLAP = 0, 1, 2, 3
+
+
+@njit(**HOT)
+def _flag(status, code, a, b):
+    if status[0] == OK or status[0] == REBUILD:
+        status[0] = code
+        status[1] = a
+        status[2] = b
+
+
+@njit(**HOT)
+def pair_forces(p, nl, dom, flags, params, dt, update, max_overlap, status):
+    """Add particle-particle contact forces and torques to ``p.f``, ``p.t`` (serial scatter)."""
+    x = p.x
+    v = p.v
+    w = p.w
+    f = p.f
+    t = p.t
+    radius = p.radius
+    mass = p.mass
+    length = dom.length
+    half = dom.half
+    periodic = dom.periodic
+    start = nl.start
+    nbr = nl.nbr
+    hist = nl.hist
+    roll = nl.roll
+    need_inertia = roll.shape[0] > 0
+    n = x.shape[0]
+    for i in range(n):
+        xi0 = x[i, 0]
+        xi1 = x[i, 1]
+        xi2 = x[i, 2]
+        ri = radius[i]
+        mi = mass[i]
+        mat_i = p.material[i]
+        vi0 = v[i, 0]
+        vi1 = v[i, 1]
+        vi2 = v[i, 2]
+        wi = (w[i, 0], w[i, 1], w[i, 2])
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        tx = 0.0
+        ty = 0.0
+        tz = 0.0
+        dn = 0.0
+        dtt = 0.0
+        dr = 0.0
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            d0 = xi0 - x[j, 0]
+            d1 = xi1 - x[j, 1]
+            d2 = xi2 - x[j, 2]
+            if periodic[0]:
+                if d0 > half[0]:
+                    d0 -= length[0]
+                elif d0 < -half[0]:
+                    d0 += length[0]
+            if periodic[1]:
+                if d1 > half[1]:
+                    d1 -= length[1]
+                elif d1 < -half[1]:
+                    d1 += length[1]
+            if periodic[2]:
+                if d2 > half[2]:
+                    d2 -= length[2]
+                elif d2 < -half[2]:
+                    d2 += length[2]
+            rj = radius[j]
+            rsum = ri + rj
+            rsq = d0 * d0 + d1 * d1 + d2 * d2
+            if rsq >= rsum * rsum:
+                if update:
+                    hist[k, 0] = 0.0
+                    hist[k, 1] = 0.0
+                    hist[k, 2] = 0.0
+                    if need_inertia:
+                        roll[k, 0] = 0.0
+                        roll[k, 1] = 0.0
+                        roll[k, 2] = 0.0
+                continue
+            r = math.sqrt(rsq)
+            rinv = 1.0 / r
+            nx = d0 * rinv
+            ny = d1 * rinv
+            nz = d2 * rinv
+            delta = rsum - r
+            if delta > max_overlap * min(ri, rj):
+                _flag(status, OVERLAP, i, j)
+            mj = mass[j]
+            m_eff = mi * mj / (mi + mj)
+            r_eff = ri * rj / rsum
+            i_roll = 0.0
+            if need_inertia:
+                ii = mi * ri * ri * 1.4
+                ij = mj * rj * rj * 1.4
+                i_roll = ii * ij / (ii + ij)
+            res = contact_force(
+                flags, params[mat_i, p.material[j]], nx, ny, nz, delta, r_eff, m_eff, i_roll,
+                ri - 0.5 * delta, rj - 0.5 * delta,
+                vi0 - v[j, 0], vi1 - v[j, 1], vi2 - v[j, 2],
+                wi, (w[j, 0], w[j, 1], w[j, 2]), hist, roll, k, dt, update,
+            )
+            fx += res[0]
+            fy += res[1]
+            fz += res[2]
+            tx += res[3]
+            ty += res[4]
+            tz += res[5]
+            f[j, 0] -= res[0]
+            f[j, 1] -= res[1]
+            f[j, 2] -= res[2]
+            t[j, 0] += res[6]
+            t[j, 1] += res[7]
+            t[j, 2] += res[8]
+            dn += res[9]
+            dtt += res[10]
+            dr += res[11]
+        f[i, 0] += fx
+        f[i, 1] += fy
+        f[i, 2] += fz
+        t[i, 0] += tx
+        t[i, 1] += ty
+        t[i, 2] += tz
+        if update:
+            p.acc[i, 0] += dn
+            p.acc[i, 1] += dtt
+            p.acc[i, 2] += dr
+
+
+@njit(**HOT)
+def plane_wall_forces(p, wl, walls, flags, params, dt, update, max_overlap, status):
+    """Add particle-plane contact forces; accumulate wall force, torque and work."""
+    x = p.x
+    v = p.v
+    w = p.w
+    radius = p.radius
+    need_inertia = wl.roll.shape[0] > 0
+    zero3 = (0.0, 0.0, 0.0)
+    n = x.shape[0]
+    for i in range(n):
+        for k in range(wl.start[i], wl.start[i + 1]):
+            q = wl.cols[k]
+            nx = walls.normal[q, 0]
+            ny = walls.normal[q, 1]
+            nz = walls.normal[q, 2]
+            s = ((x[i, 0] - walls.point[q, 0]) * nx + (x[i, 1] - walls.point[q, 1]) * ny
+                 + (x[i, 2] - walls.point[q, 2]) * nz)
+            ri = radius[i]
+            if s >= ri:
+                if update:
+                    for a in range(3):
+                        wl.hist[k, a] = 0.0
+                        if need_inertia:
+                            wl.roll[k, a] = 0.0
+                continue
+            delta = ri - s
+            if delta > max_overlap * ri:
+                _flag(status, OVERLAP, i, -1 - q)
+            mi = p.mass[i]
+            i_roll = 1.4 * mi * ri * ri
+            vw0 = walls.velocity[q, 0]
+            vw1 = walls.velocity[q, 1]
+            vw2 = walls.velocity[q, 2]
+            res = contact_force(
+                flags, params[p.material[i], walls.material[q]], nx, ny, nz, delta, ri, mi,
+                i_roll, s, 0.0, v[i, 0] - vw0, v[i, 1] - vw1, v[i, 2] - vw2,
+                (w[i, 0], w[i, 1], w[i, 2]), zero3, wl.hist, wl.roll, k, dt, update,
+            )
+            p.f[i, 0] += res[0]
+            p.f[i, 1] += res[1]
+            p.f[i, 2] += res[2]
+            p.t[i, 0] += res[3]
+            p.t[i, 1] += res[4]
+            p.t[i, 2] += res[5]
+            # reaction on the wall, torque about its reference point
+            cx = x[i, 0] - s * nx - walls.point[q, 0]
+            cy = x[i, 1] - s * ny - walls.point[q, 1]
+            cz = x[i, 2] - s * nz - walls.point[q, 2]
+            walls.force[q, 0] -= res[0]
+            walls.force[q, 1] -= res[1]
+            walls.force[q, 2] -= res[2]
+            walls.torque[q, 0] -= cy * res[2] - cz * res[1] - res[6]
+            walls.torque[q, 1] -= cz * res[0] - cx * res[2] - res[7]
+            walls.torque[q, 2] -= cx * res[1] - cy * res[0] - res[8]
+            if update:
+                p.acc[i, 0] += res[9]
+                p.acc[i, 1] += res[10]
+                p.acc[i, 2] += res[11]
+                walls.work[q] += (res[0] * vw0 + res[1] * vw1 + res[2] * vw2) * dt
+
+
+# Numba (0.68) loses writes made through a NamedTuple attribute inside a
+# prange body, so parallel kernels unpack the arrays they touch first.
+
+
+@njit(**PARALLEL)
+def _zero_forces(p, walls):
+    f = p.f
+    t = p.t
+    for i in prange(f.shape[0]):
+        for a in range(3):
+            f[i, a] = 0.0
+            t[i, a] = 0.0
+    for q in range(walls.force.shape[0]):
+        for a in range(3):
+            walls.force[q, a] = 0.0
+            walls.torque[q, a] = 0.0
+
+
+@njit(**PARALLEL)
+def _body_forces(p, gravity):
+    f = p.f
+    t = p.t
+    free = p.free
+    mass = p.mass
+    ext_f = p.ext_f
+    ext_t = p.ext_t
+    g0 = gravity[0]
+    g1 = gravity[1]
+    g2 = gravity[2]
+    for i in prange(f.shape[0]):
+        if free[i]:
+            m = mass[i]
+            f[i, 0] += m * g0 + ext_f[i, 0]
+            f[i, 1] += m * g1 + ext_f[i, 1]
+            f[i, 2] += m * g2 + ext_f[i, 2]
+            for a in range(3):
+                t[i, a] += ext_t[i, a]
+        else:
+            for a in range(3):
+                f[i, a] = 0.0
+                t[i, a] = 0.0
+
+
+@njit(**HOT)
+def compute_forces(p, nl, wl, walls, dom, flags, params, gravity, dt, update, max_overlap,
+                   status):
+    """All forces and torques at the current positions and velocities."""
+    _zero_forces(p, walls)
+    pair_forces(p, nl, dom, flags, params, dt, update, max_overlap, status)
+    if walls.point.shape[0] > 0:
+        plane_wall_forces(p, wl, walls, flags, params, dt, update, max_overlap, status)
+    _body_forces(p, gravity)
+
+
+@njit(**PARALLEL)
+def first_half(p, dt):
+    """Kick-drift: v += dt/2 F/m, x += dt v, w += dt/2 T/I; return (max |x - x_ref|^2, bad id)."""
+    h = 0.5 * dt
+    x = p.x
+    v = p.v
+    w = p.w
+    f = p.f
+    t = p.t
+    x_ref = p.x_ref
+    free = p.free
+    inv_mass = p.inv_mass
+    inv_inertia = p.inv_inertia
+    n = x.shape[0]
+    d2max = 0.0
+    bad = -1
+    for i in prange(n):
+        if free[i]:
+            im = inv_mass[i]
+            ii = inv_inertia[i]
+            d2 = 0.0
+            for a in range(3):
+                v[i, a] += h * f[i, a] * im
+                x[i, a] += dt * v[i, a]
+                w[i, a] += h * t[i, a] * ii
+                d = x[i, a] - x_ref[i, a]
+                d2 += d * d
+            if not d2 <= 1e300:
+                bad = max(bad, i)
+            d2max = max(d2max, d2)
+    return d2max, bad
+
+
+@njit(**PARALLEL)
+def second_half(p, dt):
+    """Kick: v += dt/2 F/m, w += dt/2 T/I; accumulate the work of external forces."""
+    h = 0.5 * dt
+    v = p.v
+    w = p.w
+    f = p.f
+    t = p.t
+    ext_f = p.ext_f
+    ext_t = p.ext_t
+    acc = p.acc
+    free = p.free
+    inv_mass = p.inv_mass
+    inv_inertia = p.inv_inertia
+    for i in prange(v.shape[0]):
+        if free[i]:
+            im = inv_mass[i]
+            ii = inv_inertia[i]
+            work = 0.0
+            for a in range(3):
+                work += ext_f[i, a] * v[i, a] + ext_t[i, a] * w[i, a]
+                v[i, a] += h * f[i, a] * im
+                w[i, a] += h * t[i, a] * ii
+            acc[i, 3] += work * dt
+
+
+@njit(**HOT)
+def run_steps(p, nl, wl, walls, dom, flags, params, gravity, dt, n_steps, skin, max_overlap,
+              resume, clock, status):
+    """Advance up to ``n_steps`` velocity Verlet steps of ``dt`` [s].
+
+    Returns early with ``status[0] == REBUILD`` (after the drift of the step
+    ``status[3]``; call again with ``resume=True`` after rebuilding), or with an
+    error code. ``clock = [time, step]`` is advanced per completed step.
+    """
+    status[0] = OK
+    status[3] = 0
+    half_skin2 = 0.25 * skin * skin
+    for s in range(n_steps):
+        if not (resume and s == 0):
+            d2max, bad = first_half(p, dt)
+            wall_move = 0.0
+            for q in range(walls.point.shape[0]):
+                sp = 0.0
+                for a in range(3):
+                    walls.point[q, a] += dt * walls.velocity[q, a]
+                    sp += walls.velocity[q, a] ** 2
+                walls.moved[q] += dt * math.sqrt(sp)
+                wall_move = max(wall_move, walls.moved[q])
+            if bad >= 0:
+                _flag(status, NAN, bad, -1)
+                status[3] = s
+                return
+            if d2max > half_skin2 or math.sqrt(d2max) + wall_move > skin:
+                status[0] = REBUILD
+                status[3] = s
+                return
+        compute_forces(p, nl, wl, walls, dom, flags, params, gravity, dt, True, max_overlap,
+                       status)
+        second_half(p, dt)
+        clock[0] += dt
+        clock[1] += 1.0
+        if status[0] != OK:
+            status[3] = s + 1
+            return
+    status[3] = n_steps
+
+
+@njit(**HOT)
+def contact_energy(p, nl, wl, walls, dom, flags, params):
+    """Elastic energy stored in all contacts [J]: normal, tangential and rolling springs."""
+    x = p.x
+    u = 0.0
+    for i in range(x.shape[0]):
+        for k in range(nl.start[i], nl.start[i + 1]):
+            j = nl.nbr[k]
+            d2 = 0.0
+            for a in range(3):
+                d = x[i, a] - x[j, a]
+                if dom.periodic[a]:
+                    if d > dom.half[a]:
+                        d -= dom.length[a]
+                    elif d < -dom.half[a]:
+                        d += dom.length[a]
+                d2 += d * d
+            rsum = p.radius[i] + p.radius[j]
+            if d2 < rsum * rsum:
+                delta = rsum - math.sqrt(d2)
+                r_eff = p.radius[i] * p.radius[j] / rsum
+                ex, ey, ez = 0.0, 0.0, 0.0
+                if nl.roll.shape[0] > 0:
+                    ex, ey, ez = nl.roll[k, 0], nl.roll[k, 1], nl.roll[k, 2]
+                u += elastic_energy(flags, params[p.material[i], p.material[j]], delta, r_eff,
+                                    nl.hist[k, 0], nl.hist[k, 1], nl.hist[k, 2], ex, ey, ez)
+        for k in range(wl.start[i], wl.start[i + 1]):
+            q = wl.cols[k]
+            s = 0.0
+            for a in range(3):
+                s += (x[i, a] - walls.point[q, a]) * walls.normal[q, a]
+            if s < p.radius[i]:
+                ex, ey, ez = 0.0, 0.0, 0.0
+                if wl.roll.shape[0] > 0:
+                    ex, ey, ez = wl.roll[k, 0], wl.roll[k, 1], wl.roll[k, 2]
+                u += elastic_energy(flags, params[p.material[i], walls.material[q]],
+                                    p.radius[i] - s, p.radius[i],
+                                    wl.hist[k, 0], wl.hist[k, 1], wl.hist[k, 2], ex, ey, ez)
+    return u

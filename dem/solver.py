@@ -1,0 +1,549 @@
+"""The DEM solver: owns the particle state, validates input and drives the kernels."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from . import _kernels_output as KO
+from . import _kernels_step as KS
+from ._arrays import DomainArrays, ParticleArrays, WallArrays
+from .contact_models import ContactModel, pack
+from .errors import DemInputError, SimulationDiverged, TimeStepError
+from .neighbours import NeighbourLists, check_domain
+from .particles import Particles
+from .timestep import TimeStepLimit, time_step_limits
+from .walls import Domain, PlaneWall
+
+PARALLEL_MIN_PARTICLES = 2000  # below this, advance() runs on one thread
+
+
+@dataclass(frozen=True)
+class Contacts:
+    """Per-contact arrays (see :meth:`DemSolver.contacts`).
+
+    i, j : (c,) int64 -- particle ids (user order); ``j = -1 - w`` for wall w.
+    point : (c, 3) [m]; normal : (c, 3) unit, from j to i; force : (c, 3) [N]
+    on i; overlap : (c,) [m]; branch : (c, 3) [m] from centre j to centre i
+    (minimum image; zero for walls).
+    """
+
+    i: np.ndarray
+    j: np.ndarray
+    point: np.ndarray
+    normal: np.ndarray
+    force: np.ndarray
+    overlap: np.ndarray
+    branch: np.ndarray
+
+    def __len__(self) -> int:
+        return self.i.size
+
+
+class ParticleView:
+    """Per-particle arrays of a solver in the user's original order.
+
+    Reading a property returns a copy; assigning one writes it back, e.g.
+    ``solver.particles.velocities = v``.
+    """
+
+    def __init__(self, solver: DemSolver):
+        self._s = solver
+
+    def _get(self, arr: np.ndarray) -> np.ndarray:
+        out = np.empty_like(arr)
+        out[self._s.ids] = arr
+        return out
+
+    def _set(self, arr: np.ndarray, value, name: str) -> None:
+        val = np.asarray(value, dtype=np.float64)
+        if val.shape != arr.shape:
+            raise DemInputError(f"{name} has shape {val.shape}; expected {arr.shape}")
+        if not np.all(np.isfinite(val)):
+            raise DemInputError(f"{name} contains non-finite values")
+        arr[:] = val[self._s.ids]
+
+    def __len__(self) -> int:
+        return self._s.n_particles
+
+    @property
+    def positions(self) -> np.ndarray:
+        """(n, 3) float64 [m], wrapped into the periodic box."""
+        return self._get(self._s.arrays.x)
+
+    @positions.setter
+    def positions(self, value):
+        self._set(self._s.arrays.x, value, "positions")
+        self._s._invalidate()
+
+    @property
+    def unwrapped_positions(self) -> np.ndarray:
+        """(n, 3) float64 [m], continuous across periodic boundaries."""
+        a = self._s.arrays
+        return self._get(a.x + a.image * self._s.domain_arrays.length)
+
+    @property
+    def velocities(self) -> np.ndarray:
+        """(n, 3) float64 [m/s]."""
+        return self._get(self._s.arrays.v)
+
+    @velocities.setter
+    def velocities(self, value):
+        self._set(self._s.arrays.v, value, "velocities")
+
+    @property
+    def angular_velocities(self) -> np.ndarray:
+        """(n, 3) float64 [rad/s]."""
+        return self._get(self._s.arrays.w)
+
+    @angular_velocities.setter
+    def angular_velocities(self, value):
+        self._set(self._s.arrays.w, value, "angular_velocities")
+
+    @property
+    def forces(self) -> np.ndarray:
+        """(n, 3) float64 [N]: total force of the last evaluation (zero if frozen)."""
+        return self._get(self._s.arrays.f)
+
+    @property
+    def torques(self) -> np.ndarray:
+        """(n, 3) float64 [N m]."""
+        return self._get(self._s.arrays.t)
+
+    @property
+    def external_forces(self) -> np.ndarray:
+        """(n, 3) float64 [N]: added every step until changed."""
+        return self._get(self._s.arrays.ext_f)
+
+    @external_forces.setter
+    def external_forces(self, value):
+        self._set(self._s.arrays.ext_f, value, "external_forces")
+
+    @property
+    def external_torques(self) -> np.ndarray:
+        """(n, 3) float64 [N m]."""
+        return self._get(self._s.arrays.ext_t)
+
+    @external_torques.setter
+    def external_torques(self, value):
+        self._set(self._s.arrays.ext_t, value, "external_torques")
+
+    @property
+    def radii(self) -> np.ndarray:
+        """(n,) float64 [m]."""
+        return self._get(self._s.arrays.radius)
+
+    @property
+    def masses(self) -> np.ndarray:
+        """(n,) float64 [kg]."""
+        return self._get(self._s.arrays.mass)
+
+    @property
+    def fixed(self) -> np.ndarray:
+        """(n,) bool: frozen particles."""
+        return self._get(~self._s.arrays.free)
+
+
+class DemSolver:
+    """Soft-sphere discrete element solver.
+
+    Parameters
+    ----------
+    particles : Particles
+    model : LinearSpringDashpot or HertzMindlin
+        Contact law for particle-particle and particle-wall contacts.
+    walls : sequence of PlaneWall
+    domain : Domain, optional
+        Periodic axes and their period; default: open on all axes.
+    gravity : (3,) array_like [m/s^2]
+    skin : float [m], optional
+        Verlet skin; default 0.1 times the largest diameter. Lists are
+        rebuilt when a particle has moved more than ``skin / 2`` (or a particle
+        and a wall together more than ``skin``).
+    max_overlap : float [-]
+        A contact overlapping more than this fraction of the smaller radius
+        stops the run with :class:`SimulationDiverged`. Default 0.3.
+    max_initial_overlap : float [-]
+        Construction fails if two particles overlap by more than this fraction
+        of the smaller radius. Default 0.05.
+    dt_safety : float [-]
+        Safety factor on the critical step (see :mod:`dem.timestep`). Default 0.2.
+    allow_unstable : bool
+        Accept steps above :meth:`stable_dt` (default: raise TimeStepError).
+    reorder_every : int
+        Renumber particles in cell order every this many list builds (memory
+        locality); 0 disables. Results do not depend on it beyond round-off of
+        the summation order.
+    expected_speed : float [m/s], optional
+        Largest impact speed expected, for the Hertz contact-time limit.
+    """
+
+    def __init__(self, particles: Particles, model: ContactModel,
+                 walls: Sequence[PlaneWall] = (), domain: Domain | None = None,
+                 gravity=(0.0, 0.0, 0.0), *, skin: float | None = None,
+                 max_overlap: float = 0.3, max_initial_overlap: float = 0.05,
+                 dt_safety: float = 0.2, allow_unstable: bool = False, reorder_every: int = 0,
+                 expected_speed: float | None = None):
+        if not isinstance(particles, Particles):
+            raise DemInputError(f"particles={type(particles).__name__} must be dem.Particles")
+        walls = tuple(walls)
+        for wall in walls:
+            if not isinstance(wall, PlaneWall):
+                raise DemInputError(f"wall {wall!r} must be a dem.PlaneWall")
+        domain = domain if domain is not None else Domain()
+        if not isinstance(domain, Domain):
+            raise DemInputError(f"domain={domain!r} must be a dem.Domain")
+        g = np.array(gravity, dtype=np.float64)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise DemInputError(f"gravity={gravity!r} must be 3 finite numbers [m/s^2]")
+        for name, val, lo, hi in (("max_overlap", max_overlap, 0.0, 1.0),
+                                  ("max_initial_overlap", max_initial_overlap, 0.0, 1.0),
+                                  ("dt_safety", dt_safety, 0.0, 1.0)):
+            if not lo < val <= hi:
+                raise DemInputError(f"{name}={val!r} is outside ({lo}, {hi}]")
+        n = len(particles)
+        r_max = float(particles.radii.max())
+        self.skin = 0.2 * r_max if skin is None else float(skin)
+        if not self.skin > 0:
+            raise DemInputError(f"skin={skin!r} must be positive [m]")
+        self.model = model
+        self.walls = walls
+        self.domain = domain
+        self.gravity = g
+        self.max_overlap = float(max_overlap)
+        self.dt_safety = float(dt_safety)
+        self.allow_unstable = bool(allow_unstable)
+        self.reorder_every = int(reorder_every)
+        self.expected_speed = expected_speed
+        self.materials = list(particles.materials)
+        for wall in walls:
+            if wall.material not in self.materials:
+                self.materials.append(wall.material)
+        self.flags, self.params = pack(model, self.materials)
+        self.n_particles = n
+
+        lengths = domain.lengths
+        self.domain_arrays = DomainArrays(
+            lo=np.array(domain.lo, dtype=np.float64),
+            length=np.where(domain.periodic, lengths, 0.0).astype(np.float64),
+            half=np.where(domain.periodic, 0.5 * lengths, 0.0).astype(np.float64),
+            periodic=np.array(domain.periodic, dtype=np.bool_),
+        )
+        check_domain(self.domain_arrays, r_max, self.skin)
+        self.arrays = ParticleArrays(
+            x=particles.positions.copy(),
+            v=particles.velocities.copy(),
+            w=particles.angular_velocities.copy(),
+            f=np.zeros((n, 3)),
+            t=np.zeros((n, 3)),
+            radius=particles.radii.copy(),
+            mass=particles.masses.copy(),
+            inv_mass=1.0 / particles.masses,
+            inv_inertia=1.0 / particles.inertia,
+            material=particles.material_index.copy(),
+            free=~particles.fixed,
+            ext_f=np.zeros((n, 3)),
+            ext_t=np.zeros((n, 3)),
+            x_ref=particles.positions.copy(),
+            image=np.zeros((n, 3), dtype=np.int64),
+            acc=np.zeros((n, 4)),
+        )
+        mat_of_wall = np.array([self.materials.index(w.material) for w in walls], dtype=np.int64)
+        nw = len(walls)
+        self.wall_arrays = WallArrays(
+            point=np.array([w.point for w in walls], dtype=np.float64).reshape(nw, 3),
+            normal=np.array([w.normal for w in walls], dtype=np.float64).reshape(nw, 3),
+            velocity=np.array([w.velocity for w in walls], dtype=np.float64).reshape(nw, 3),
+            material=mat_of_wall,
+            force=np.zeros((nw, 3)),
+            torque=np.zeros((nw, 3)),
+            moved=np.zeros(nw),
+            work=np.zeros(nw),
+        )
+        self.ids = np.arange(n, dtype=np.int64)
+        self.particles = ParticleView(self)
+        self.lists = NeighbourLists(n, nw, model.rolling == "epsd")
+        self._clock = np.zeros(2)  # [time, steps]
+        self._status = np.zeros(4, dtype=np.int64)
+        self._resume = False
+        self._limits = time_step_limits(self)
+        self._static_dt = min((lim.dt for lim in self._limits if lim.static), default=math.inf)
+        self._rebuild()
+        self._check_initial_overlap(max_initial_overlap)
+        self._evaluate_forces()
+
+    # --- protocol ------------------------------------------------------------------
+    fixed_dt = None
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s]."""
+        return float(self._clock[0])
+
+    @property
+    def step_count(self) -> int:
+        """Steps taken."""
+        return int(self._clock[1])
+
+    def stable_dt(self) -> float:
+        """Largest recommended step [s]: the smallest of :meth:`time_step_limits`."""
+        return min(lim.dt for lim in self.time_step_limits())
+
+    def time_step_limits(self) -> list[TimeStepLimit]:
+        """Every time-step limit with the particle or material pair that sets it."""
+        return time_step_limits(self)
+
+    def step(self, dt: float) -> None:
+        """Advance one velocity Verlet step of ``dt`` [s]."""
+        self.advance(dt, 1)
+
+    def advance(self, dt: float, n_steps: int) -> None:
+        """Advance ``n_steps`` steps of ``dt`` [s] in compiled code.
+
+        Raises
+        ------
+        TimeStepError
+            ``dt`` above the stable limit (unless ``allow_unstable``).
+        SimulationDiverged
+            NaN positions or an overlap beyond ``max_overlap``.
+        """
+        dt = self._check_dt(dt)
+        n_steps = int(n_steps)
+        if n_steps < 0:
+            raise DemInputError(f"n_steps={n_steps} must be >= 0")
+        remaining = n_steps
+        p = self.arrays
+        threads = numba.get_num_threads()
+        if self.n_particles < PARALLEL_MIN_PARTICLES:
+            # a parallel region costs more than a small system's whole step
+            numba.set_num_threads(1)
+        try:
+            self._advance(dt, remaining, p)
+        finally:
+            numba.set_num_threads(threads)
+
+    def _advance(self, dt: float, remaining: int, p: ParticleArrays) -> None:
+        while remaining > 0:
+            KS.run_steps(p, self.lists.pairs, self.lists.walls, self.wall_arrays,
+                         self.domain_arrays, self.flags, self.params, self.gravity, dt,
+                         remaining, self.skin, self.max_overlap, self._resume, self._clock,
+                         self._status)
+            code, a, b, done = (int(s) for s in self._status)
+            self._resume = False
+            remaining -= done
+            if code == KS.REBUILD:
+                self._rebuild()
+                self._resume = True
+                p = self.arrays
+            elif code != KS.OK:
+                self._raise_diverged(code, a, b, dt)
+
+    def _check_dt(self, dt) -> float:
+        dt = float(dt)
+        if not dt > 0 or not math.isfinite(dt):
+            raise DemInputError(f"dt={dt!r} must be a positive finite time step [s]")
+        if dt > self._static_dt and not self.allow_unstable:
+            lim = min((x for x in self._limits if x.static), key=lambda x: x.dt)
+            raise TimeStepError(
+                f"dt={dt:.4g} s exceeds the stable step {self._static_dt:.4g} s "
+                f"({lim.describe()}); "
+                "reduce dt or pass allow_unstable=True to DemSolver"
+            )
+        return dt
+
+    def _raise_diverged(self, code: int, a: int, b: int, dt: float):
+        pid = int(self.ids[a])
+        step = self.step_count
+        if code == KS.NAN:
+            msg = (f"particle {pid} has a non-finite position at step {step} "
+                   f"(t = {self.time:.6g} s)"
+                   f"; likely cause: time step dt={dt:.3g} s too large for the contact stiffness "
+                   f"(stable_dt = {self.stable_dt():.3g} s) or non-finite external forces")
+        else:
+            other = f"wall {-1 - b}" if b < 0 else f"particle {int(self.ids[b])}"
+            msg = (f"particle {pid} and {other} overlap by more than {self.max_overlap:g} of the "
+                   f"smaller radius at step {step} (t = {self.time:.6g} s); likely cause: dt="
+                   f"{dt:.3g} s too large (stable_dt = {self.stable_dt():.3g} s), contacts too "
+                   "soft for the loads, or particles inserted on top of each other")
+        raise SimulationDiverged(msg, step, self.time, pid)
+
+    # --- internals -----------------------------------------------------------------
+    def _permute(self, perm: np.ndarray) -> ParticleArrays:
+        for arr in self.arrays:
+            arr[:] = arr[perm]
+        self.ids[:] = self.ids[perm]
+        return self.arrays
+
+    def _rebuild(self) -> None:
+        builds = self.lists.n_builds
+        reorder = self.reorder_every > 0 and builds > 0 and builds % self.reorder_every == 0
+        self.lists.rebuild(self.arrays, self.wall_arrays, self.domain_arrays, self.skin,
+                           reorder, self._permute)
+
+    def _invalidate(self) -> None:
+        """Positions were changed from outside: rebuild the lists, re-evaluate forces."""
+        self._rebuild()
+        self._evaluate_forces()
+
+    def _evaluate_forces(self) -> None:
+        self._status[:] = 0
+        KS.compute_forces(self.arrays, self.lists.pairs, self.lists.walls, self.wall_arrays,
+                          self.domain_arrays, self.flags, self.params, self.gravity, 0.0, False,
+                          self.max_overlap, self._status)
+        self._status[:] = 0
+
+    def _check_initial_overlap(self, limit: float) -> None:
+        c = self.contacts()
+        pairs = c.j >= 0
+        if not np.any(pairs):
+            return
+        r = self.particles.radii
+        frac = c.overlap[pairs] / np.minimum(r[c.i[pairs]], r[c.j[pairs]])
+        k = int(np.argmax(frac))
+        if frac[k] > limit:
+            raise DemInputError(
+                f"particles {int(c.i[pairs][k])} and {int(c.j[pairs][k])} overlap by "
+                f"{frac[k]:.3g} of the smaller radius at start; max_initial_overlap={limit:g}. "
+                "Space the particles (dem.packing) or raise max_initial_overlap"
+            )
+
+    # --- output --------------------------------------------------------------------
+    def contacts(self) -> Contacts:
+        """All touching contacts, with forces at the current state (user particle ids)."""
+        a = (self.arrays, self.lists.pairs, self.lists.walls, self.wall_arrays,
+             self.domain_arrays)
+        n_pp, n_pw = KO.count_contacts(*a)
+        m = n_pp + n_pw
+        ci = np.empty(m, dtype=np.int64)
+        cj = np.empty(m, dtype=np.int64)
+        point = np.empty((m, 3))
+        normal = np.empty((m, 3))
+        force = np.empty((m, 3))
+        overlap = np.empty(m)
+        branch = np.empty((m, 3))
+        KO.fill_contacts(*a, self.flags, self.params, 0.0, ci, cj, point, normal, force, overlap,
+                         branch)
+        ci = self.ids[ci]
+        cj = np.where(cj >= 0, self.ids[np.maximum(cj, 0)], cj)
+        return Contacts(ci, cj, point, normal, force, overlap, branch)
+
+    def diagnostics(self) -> dict[str, float]:
+        """Energies [J], momentum [kg m/s] and counts.
+
+        ``energy_balance`` = kinetic + elastic + gravitational + dissipated - work
+        done by walls and external forces; it stays constant up to the
+        time-integration error, so its drift closes the energy budget.
+        """
+        p = self.arrays
+        unwrapped = p.x + p.image * self.domain_arrays.length
+        kin_t = 0.5 * float(np.sum(p.mass * np.einsum("ij,ij->i", p.v, p.v)))
+        inertia = 1.0 / p.inv_inertia
+        kin_r = 0.5 * float(np.sum(inertia * np.einsum("ij,ij->i", p.w, p.w)))
+        grav = -float(np.sum(p.mass * (unwrapped @ self.gravity)))
+        elastic = float(KS.contact_energy(p, self.lists.pairs, self.lists.walls, self.wall_arrays,
+                                          self.domain_arrays, self.flags, self.params))
+        acc = p.acc.sum(axis=0)
+        wall_work = float(self.wall_arrays.work.sum())
+        mom = (p.mass[:, None] * p.v).sum(axis=0)
+        n_pp, n_pw = KO.count_contacts(p, self.lists.pairs, self.lists.walls, self.wall_arrays,
+                                       self.domain_arrays)
+        dissipated = float(acc[0] + acc[1] + acc[2])
+        work_in = wall_work + float(acc[3])
+        out = {
+            "time": self.time,
+            "steps": float(self.step_count),
+            "kinetic_translational": kin_t,
+            "kinetic_rotational": kin_r,
+            "elastic": elastic,
+            "gravitational": grav,
+            "dissipated_normal_damping": float(acc[0]),
+            "dissipated_tangential": float(acc[1]),
+            "dissipated_rolling": float(acc[2]),
+            "dissipated": dissipated,
+            "work_walls": wall_work,
+            "work_external": float(acc[3]),
+            "energy_balance": kin_t + kin_r + elastic + grav + dissipated - work_in,
+            "momentum_x": float(mom[0]),
+            "momentum_y": float(mom[1]),
+            "momentum_z": float(mom[2]),
+            "contacts": float(n_pp),
+            "wall_contacts": float(n_pw),
+            "list_builds": float(self.lists.n_builds),
+        }
+        for q in range(len(self.walls)):
+            for a, ax in enumerate("xyz"):
+                out[f"wall{q}_force_{ax}"] = float(self.wall_arrays.force[q, a])
+            for a, ax in enumerate("xyz"):
+                out[f"wall{q}_torque_{ax}"] = float(self.wall_arrays.torque[q, a])
+        return out
+
+    def nbytes(self) -> int:
+        """Memory held by the solver's arrays [bytes]."""
+        arrays = [*self.arrays, *self.wall_arrays, self.ids]
+        return int(sum(a.nbytes for a in arrays)) + self.lists.nbytes()
+
+    # --- state ---------------------------------------------------------------------
+    def state(self) -> dict[str, np.ndarray]:
+        """Copy of everything needed to continue bitwise (particles, lists, history, clock)."""
+        st = {f"p_{k}": v.copy() for k, v in self.arrays._asdict().items()}
+        st.update({f"w_{k}": v.copy() for k, v in self.wall_arrays._asdict().items()})
+        pairs = self.lists.pairs
+        walls = self.lists.walls
+        m = int(pairs.start[-1])
+        mw = int(walls.start[-1])
+        st.update({
+            "ids": self.ids.copy(),
+            "clock": self._clock.copy(),
+            "resume": np.array(self._resume),
+            "n_builds": np.array(self.lists.n_builds),
+            "pl_start": pairs.start.copy(), "pl_nbr": pairs.nbr[:m].copy(),
+            "pl_hist": pairs.hist[:m].copy(), "pl_roll": pairs.roll[:m].copy(),
+            "wl_start": walls.start.copy(), "wl_cols": walls.cols[:mw].copy(),
+            "wl_hist": walls.hist[:mw].copy(), "wl_roll": walls.roll[:mw].copy(),
+        })
+        return st
+
+    def load_state(self, state: dict[str, np.ndarray]) -> None:
+        """Restore a :meth:`state` of a solver built with the same particles and walls."""
+        missing = [k for k in ("ids", "clock", "pl_start", "p_x") if k not in state]
+        if missing:
+            raise DemInputError(f"state lacks {missing}: it is not a DemSolver state")
+        for k, arr in self.arrays._asdict().items():
+            src = np.asarray(state[f"p_{k}"])
+            if src.shape != arr.shape:
+                raise DemInputError(f"state p_{k} has shape {src.shape}; expected {arr.shape}")
+            arr[:] = src
+        for k, arr in self.wall_arrays._asdict().items():
+            arr[:] = np.asarray(state[f"w_{k}"])
+        self.ids[:] = state["ids"]
+        self._clock[:] = state["clock"]
+        self._resume = bool(state["resume"])
+        lists = self.lists
+        m = int(np.asarray(state["pl_start"])[-1])
+        if m > lists.pairs.nbr.size:
+            lists.pairs = lists._alloc_pairs(m + 16)
+        mw = int(np.asarray(state["wl_start"])[-1])
+        if mw > lists.walls.cols.size:
+            lists.walls = lists._alloc_walls(mw + 16)
+        lists.pairs.start[:] = state["pl_start"]
+        lists.pairs.nbr[:m] = state["pl_nbr"]
+        lists.pairs.hist[:m] = state["pl_hist"]
+        if lists.with_rolling:
+            lists.pairs.roll[:m] = state["pl_roll"]
+        lists.walls.start[:] = state["wl_start"]
+        lists.walls.cols[:mw] = state["wl_cols"]
+        lists.walls.hist[:mw] = state["wl_hist"]
+        if lists.with_rolling:
+            lists.walls.roll[:mw] = state["wl_roll"]
+        lists.n_builds = int(state["n_builds"])
+
+    def write_output(self, path_stem: Path) -> list[Path]:
+        """Write the particles of this frame as a VTU point cloud; return the file."""
+        from .io import write_particles
+
+        return [write_particles(Path(str(path_stem) + ".vtu"), self)]
