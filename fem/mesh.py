@@ -157,7 +157,8 @@ def element_jacobians(mesh: skfem.Mesh) -> np.ndarray:
         g = 0.5 + np.array([-0.5, 0.5]) / np.sqrt(3.0)
         grids = np.meshgrid(*([g] * mesh.dim()), indexing="ij")
         points = np.stack([c.ravel() for c in grids])
-    return np.asarray(mesh._mapping().detDF(points))
+    with np.errstate(divide="ignore", invalid="ignore"):  # the mapping inverts J of flat elements
+        return np.asarray(mesh._mapping().detDF(points))
 
 
 def check_mesh(mesh: skfem.Mesh, rtol: float = 1e-10) -> None:

@@ -27,6 +27,19 @@ from .mesh import box_mesh, check_mesh
 from .surface import shape_functions
 
 
+def _plain(value):
+    """Convert NumPy scalars and arrays inside params to plain Python (JSON-ready)."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
 def _record(case: str, metric: str, value: float, reference: float, tolerance: float,
             wall_time_s: float, params: dict, rel_error: float | None = None) -> dict:
     if rel_error is None:
@@ -34,7 +47,7 @@ def _record(case: str, metric: str, value: float, reference: float, tolerance: f
     return {"case": case, "metric": metric, "value": float(value),
             "reference": float(reference), "rel_error": float(rel_error),
             "tolerance": float(tolerance), "passed": bool(rel_error <= tolerance),
-            "wall_time_s": float(wall_time_s), "params": params}
+            "wall_time_s": float(wall_time_s), "params": _plain(params)}
 
 
 # ---------------------------------------------------------------------- meshes
@@ -311,7 +324,7 @@ def manufactured_error(element: str, order: int, divisions: int,
 
 
 def convergence(divisions_2d=((8, 16, 32, 64), (4, 8, 16, 32)),
-                divisions_3d=((4, 8, 12), (2, 4, 6))) -> list[dict]:
+                divisions_3d=((8, 12, 16), (2, 4, 6))) -> list[dict]:
     """Manufactured solution: fitted L2 order (np.polyfit of log error on log h).
 
     Theory (smooth solution, Ciarlet): order p + 1, i.e. 2 for P1 and 3 for
