@@ -103,6 +103,16 @@ def apply_links(f, links, buf, c, w):  # pragma: no cover - compiled
         f[dirs[m], slots[m]] = buf[m]
 
 
+@numba.njit(**HOT)
+def reset_solid(f, solid_cells, w):  # pragma: no cover - compiled
+    """Set the populations (q, n_cells) of the cells ``solid_cells`` to rest, ``f_i = w_i``."""
+    q = f.shape[0]
+    for m in range(solid_cells.size):
+        n = solid_cells[m]
+        for i in range(q):
+            f[i, n] = w[i]
+
+
 @numba.njit(**JIT)
 def link_force(f, links, buf, c, w, group, out):  # pragma: no cover - compiled
     """Momentum-exchange force on the links of ``group`` into ``out`` (d,) [lattice units].

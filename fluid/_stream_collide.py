@@ -7,15 +7,14 @@ Equations: see :mod:`fluid.collision`.
 import numba
 
 from ._config import HOT, PARALLEL
-from ._kernels import apply_links
+from ._kernels import apply_links, reset_solid
 
 
 @numba.njit(**PARALLEL)
 def stream_collide_d2q9(s0, s1, s2, s3, s4, s5, s6, s7, s8,
         d0, d1, d2, d3, d4, d5, d6, d7, d8,
-        solid, force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale,
-        use_solid, use_field, store):  # pragma: no cover - compiled
-    """One fused pull-stream + TRT/BGK + Guo collision step of D2Q9.
+        force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale):  # pragma: no cover
+    """Fused pull-stream + TRT/BGK + Guo collision, D2Q9.
 
     ``s*`` hold post-collision populations of the previous step, one array
     per direction (separate arguments so the compiler sees no aliasing);
@@ -39,38 +38,16 @@ def stream_collide_d2q9(s0, s1, s2, s3, s4, s5, s6, s7, s8,
             f6 = s6[xp, y + 1]
             f7 = s7[xm, y + 1]
             f8 = s8[xp, y - 1]
-            if use_solid and solid[x, y]:
-                d0[x, y] = 0.4444444444444444
-                d1[x, y] = 0.1111111111111111
-                d2[x, y] = 0.1111111111111111
-                d3[x, y] = 0.1111111111111111
-                d4[x, y] = 0.1111111111111111
-                d5[x, y] = 0.027777777777777776
-                d6[x, y] = 0.027777777777777776
-                d7[x, y] = 0.027777777777777776
-                d8[x, y] = 0.027777777777777776
-                if store:
-                    rho_out[x, y] = 1.0
-                    ux_out[x, y] = 0.0
-                    uy_out[x, y] = 0.0
-                continue
             rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
             jx = (f1 + f5 + f7) - (f2 + f6 + f8)
             jy = (f3 + f5 + f8) - (f4 + f6 + f7)
             Fx = gx
             Fy = gy
-            if use_field:
-                Fx += fscale * force[x, y, 0]
-                Fy += fscale * force[x, y, 1]
             inv_rho = 1.0 / rho
             ux = (jx + 0.5 * Fx) * inv_rho
             uy = (jy + 0.5 * Fy) * inv_rho
             usq = ux * ux + uy * uy
             uF = ux * Fx + uy * Fy
-            if store:
-                rho_out[x, y] = rho
-                ux_out[x, y] = ux
-                uy_out[x, y] = uy
             base = 1.0 - 1.5 * usq
             d0[x, y] = f0 - omega_p * (f0 - 0.4444444444444444 * rho * base) - sfp * 0.4444444444444444 * 3.0 * uF
             cu = ux
@@ -114,38 +91,145 @@ def stream_collide_d2q9(s0, s1, s2, s3, s4, s5, s6, s7, s8,
             f6 = s6[xp, yp]
             f7 = s7[xm, yp]
             f8 = s8[xp, ym]
-            if use_solid and solid[x, y]:
-                d0[x, y] = 0.4444444444444444
-                d1[x, y] = 0.1111111111111111
-                d2[x, y] = 0.1111111111111111
-                d3[x, y] = 0.1111111111111111
-                d4[x, y] = 0.1111111111111111
-                d5[x, y] = 0.027777777777777776
-                d6[x, y] = 0.027777777777777776
-                d7[x, y] = 0.027777777777777776
-                d8[x, y] = 0.027777777777777776
-                if store:
-                    rho_out[x, y] = 1.0
-                    ux_out[x, y] = 0.0
-                    uy_out[x, y] = 0.0
-                continue
             rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
             jx = (f1 + f5 + f7) - (f2 + f6 + f8)
             jy = (f3 + f5 + f8) - (f4 + f6 + f7)
             Fx = gx
             Fy = gy
-            if use_field:
-                Fx += fscale * force[x, y, 0]
-                Fy += fscale * force[x, y, 1]
             inv_rho = 1.0 / rho
             ux = (jx + 0.5 * Fx) * inv_rho
             uy = (jy + 0.5 * Fy) * inv_rho
             usq = ux * ux + uy * uy
             uF = ux * Fx + uy * Fy
-            if store:
-                rho_out[x, y] = rho
-                ux_out[x, y] = ux
-                uy_out[x, y] = uy
+            base = 1.0 - 1.5 * usq
+            d0[x, y] = f0 - omega_p * (f0 - 0.4444444444444444 * rho * base) - sfp * 0.4444444444444444 * 3.0 * uF
+            cu = ux
+            cF = Fx
+            wr = 0.1111111111111111 * rho
+            dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.1111111111111111 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.1111111111111111 * 3.0 * cF
+            d1[x, y] = f1 - dp - dm
+            d2[x, y] = f2 - dp + dm
+            cu = uy
+            cF = Fy
+            wr = 0.1111111111111111 * rho
+            dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.1111111111111111 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.1111111111111111 * 3.0 * cF
+            d3[x, y] = f3 - dp - dm
+            d4[x, y] = f4 - dp + dm
+            cu = ux + uy
+            cF = Fx + Fy
+            wr = 0.027777777777777776 * rho
+            dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+            d5[x, y] = f5 - dp - dm
+            d6[x, y] = f6 - dp + dm
+            cu = ux - uy
+            cF = Fx - Fy
+            wr = 0.027777777777777776 * rho
+            dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+            d7[x, y] = f7 - dp - dm
+            d8[x, y] = f8 - dp + dm
+
+
+@numba.njit(**PARALLEL)
+def stream_collide_d2q9_store(s0, s1, s2, s3, s4, s5, s6, s7, s8,
+        d0, d1, d2, d3, d4, d5, d6, d7, d8,
+        force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale):  # pragma: no cover
+    """Fused pull-stream + TRT/BGK + Guo collision, D2Q9, storing rho and u.
+
+    ``s*`` hold post-collision populations of the previous step, one array
+    per direction (separate arguments so the compiler sees no aliasing);
+    ``d*`` receive the new post-collision populations. Periodic wrap on
+    every axis; walls act through ghost values written into ``s*`` by
+    ``_kernels.apply_links`` beforehand. See :mod:`fluid.collision`.
+    """
+    nx, ny = s0.shape
+    sfp = 1.0 - 0.5 * omega_p
+    sfm = 1.0 - 0.5 * omega_m
+    for x in numba.prange(nx):
+        xm = x - 1 if x > 0 else nx - 1
+        xp = x + 1 if x < nx - 1 else 0
+        for y in range(1, ny - 1):
+            f0 = s0[x, y]
+            f1 = s1[xm, y]
+            f2 = s2[xp, y]
+            f3 = s3[x, y - 1]
+            f4 = s4[x, y + 1]
+            f5 = s5[xm, y - 1]
+            f6 = s6[xp, y + 1]
+            f7 = s7[xm, y + 1]
+            f8 = s8[xp, y - 1]
+            rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
+            jx = (f1 + f5 + f7) - (f2 + f6 + f8)
+            jy = (f3 + f5 + f8) - (f4 + f6 + f7)
+            Fx = gx
+            Fy = gy
+            inv_rho = 1.0 / rho
+            ux = (jx + 0.5 * Fx) * inv_rho
+            uy = (jy + 0.5 * Fy) * inv_rho
+            usq = ux * ux + uy * uy
+            uF = ux * Fx + uy * Fy
+            rho_out[x, y] = rho
+            ux_out[x, y] = ux
+            uy_out[x, y] = uy
+            base = 1.0 - 1.5 * usq
+            d0[x, y] = f0 - omega_p * (f0 - 0.4444444444444444 * rho * base) - sfp * 0.4444444444444444 * 3.0 * uF
+            cu = ux
+            cF = Fx
+            wr = 0.1111111111111111 * rho
+            dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.1111111111111111 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.1111111111111111 * 3.0 * cF
+            d1[x, y] = f1 - dp - dm
+            d2[x, y] = f2 - dp + dm
+            cu = uy
+            cF = Fy
+            wr = 0.1111111111111111 * rho
+            dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.1111111111111111 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.1111111111111111 * 3.0 * cF
+            d3[x, y] = f3 - dp - dm
+            d4[x, y] = f4 - dp + dm
+            cu = ux + uy
+            cF = Fx + Fy
+            wr = 0.027777777777777776 * rho
+            dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+            d5[x, y] = f5 - dp - dm
+            d6[x, y] = f6 - dp + dm
+            cu = ux - uy
+            cF = Fx - Fy
+            wr = 0.027777777777777776 * rho
+            dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+            d7[x, y] = f7 - dp - dm
+            d8[x, y] = f8 - dp + dm
+        for e in range(min(2, ny)):
+            y = 0 if e == 0 else ny - 1
+            ym = y - 1 if y > 0 else ny - 1
+            yp = y + 1 if y < ny - 1 else 0
+            f0 = s0[x, y]
+            f1 = s1[xm, y]
+            f2 = s2[xp, y]
+            f3 = s3[x, ym]
+            f4 = s4[x, yp]
+            f5 = s5[xm, ym]
+            f6 = s6[xp, yp]
+            f7 = s7[xm, yp]
+            f8 = s8[xp, ym]
+            rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
+            jx = (f1 + f5 + f7) - (f2 + f6 + f8)
+            jy = (f3 + f5 + f8) - (f4 + f6 + f7)
+            Fx = gx
+            Fy = gy
+            inv_rho = 1.0 / rho
+            ux = (jx + 0.5 * Fx) * inv_rho
+            uy = (jy + 0.5 * Fy) * inv_rho
+            usq = ux * ux + uy * uy
+            uF = ux * Fx + uy * Fy
+            rho_out[x, y] = rho
+            ux_out[x, y] = ux
+            uy_out[x, y] = uy
             base = 1.0 - 1.5 * usq
             d0[x, y] = f0 - omega_p * (f0 - 0.4444444444444444 * rho * base) - sfp * 0.4444444444444444 * 3.0 * uF
             cu = ux
@@ -179,14 +263,16 @@ def stream_collide_d2q9(s0, s1, s2, s3, s4, s5, s6, s7, s8,
 
 
 @numba.njit(**HOT)
-def run_d2q9(fa, fb, n_steps, solid, force, rho_out, ux_out, uy_out, omega_p, omega_m,
-        gx, gy, fscale, use_solid, use_field, links, link_buf, cw):  # pragma: no cover
+def run_d2q9(fa, fb, n_steps, solid_cells, force, rho_out, ux_out, uy_out, omega_p,
+        omega_m, gx, gy, fscale, links, link_buf, cw):  # pragma: no cover
     """Take ``n_steps`` D2Q9 steps, alternating ``fa -> fb -> fa``.
 
     ``fa`` (q, *shape) holds the current post-collision populations; after an
-    odd number of steps the result is in ``fb``. Macroscopic fields are
-    stored on the last step only. ``links`` is the tuple of link arrays of
-    :func:`fluid._kernels.apply_links`; ``cw`` = (c, w) of the stencil.
+    odd number of steps the result is in ``fb``. Each step: boundary links
+    (``_kernels.apply_links``), the fused kernel, then the solid cells are reset
+    to rest (``_kernels.reset_solid``; the kernel has no branch for them, and
+    their inputs are finite ghost or rest values). ``rho_out`` and ``u*_out``
+    are written on the last step only (solid cells there: reset by the caller).
     """
     n_cells = fa[0].size
     fa2 = fa.reshape((9, n_cells))
@@ -195,24 +281,326 @@ def run_d2q9(fa, fb, n_steps, solid, force, rho_out, ux_out, uy_out, omega_p, om
         store = s == n_steps - 1
         if s % 2 == 0:
             apply_links(fa2, links, link_buf, cw[0], cw[1])
-            stream_collide_d2q9(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8],
-                fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8],
-                solid, force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale,
-                use_solid, use_field, store)
+            if not store:
+                stream_collide_d2q9(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8],
+                    fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8],
+                    force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale)
+            if store:
+                stream_collide_d2q9_store(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8],
+                    fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8],
+                    force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale)
+            reset_solid(fb2, solid_cells, cw[1])
         else:
             apply_links(fb2, links, link_buf, cw[0], cw[1])
-            stream_collide_d2q9(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8],
-                fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8],
-                solid, force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale,
-                use_solid, use_field, store)
+            if not store:
+                stream_collide_d2q9(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8],
+                    fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8],
+                    force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale)
+            if store:
+                stream_collide_d2q9_store(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8],
+                    fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8],
+                    force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale)
+            reset_solid(fa2, solid_cells, cw[1])
+
+
+@numba.njit(**PARALLEL)
+def stream_collide_d2q9_force(s0, s1, s2, s3, s4, s5, s6, s7, s8,
+        d0, d1, d2, d3, d4, d5, d6, d7, d8,
+        force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale):  # pragma: no cover
+    """Fused pull-stream + TRT/BGK + Guo collision, D2Q9, per-cell force.
+
+    ``s*`` hold post-collision populations of the previous step, one array
+    per direction (separate arguments so the compiler sees no aliasing);
+    ``d*`` receive the new post-collision populations. Periodic wrap on
+    every axis; walls act through ghost values written into ``s*`` by
+    ``_kernels.apply_links`` beforehand. See :mod:`fluid.collision`.
+    """
+    nx, ny = s0.shape
+    sfp = 1.0 - 0.5 * omega_p
+    sfm = 1.0 - 0.5 * omega_m
+    for x in numba.prange(nx):
+        xm = x - 1 if x > 0 else nx - 1
+        xp = x + 1 if x < nx - 1 else 0
+        for y in range(1, ny - 1):
+            f0 = s0[x, y]
+            f1 = s1[xm, y]
+            f2 = s2[xp, y]
+            f3 = s3[x, y - 1]
+            f4 = s4[x, y + 1]
+            f5 = s5[xm, y - 1]
+            f6 = s6[xp, y + 1]
+            f7 = s7[xm, y + 1]
+            f8 = s8[xp, y - 1]
+            rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
+            jx = (f1 + f5 + f7) - (f2 + f6 + f8)
+            jy = (f3 + f5 + f8) - (f4 + f6 + f7)
+            Fx = gx + fscale * force[x, y, 0]
+            Fy = gy + fscale * force[x, y, 1]
+            inv_rho = 1.0 / rho
+            ux = (jx + 0.5 * Fx) * inv_rho
+            uy = (jy + 0.5 * Fy) * inv_rho
+            usq = ux * ux + uy * uy
+            uF = ux * Fx + uy * Fy
+            base = 1.0 - 1.5 * usq
+            d0[x, y] = f0 - omega_p * (f0 - 0.4444444444444444 * rho * base) - sfp * 0.4444444444444444 * 3.0 * uF
+            cu = ux
+            cF = Fx
+            wr = 0.1111111111111111 * rho
+            dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.1111111111111111 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.1111111111111111 * 3.0 * cF
+            d1[x, y] = f1 - dp - dm
+            d2[x, y] = f2 - dp + dm
+            cu = uy
+            cF = Fy
+            wr = 0.1111111111111111 * rho
+            dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.1111111111111111 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.1111111111111111 * 3.0 * cF
+            d3[x, y] = f3 - dp - dm
+            d4[x, y] = f4 - dp + dm
+            cu = ux + uy
+            cF = Fx + Fy
+            wr = 0.027777777777777776 * rho
+            dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+            d5[x, y] = f5 - dp - dm
+            d6[x, y] = f6 - dp + dm
+            cu = ux - uy
+            cF = Fx - Fy
+            wr = 0.027777777777777776 * rho
+            dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+            d7[x, y] = f7 - dp - dm
+            d8[x, y] = f8 - dp + dm
+        for e in range(min(2, ny)):
+            y = 0 if e == 0 else ny - 1
+            ym = y - 1 if y > 0 else ny - 1
+            yp = y + 1 if y < ny - 1 else 0
+            f0 = s0[x, y]
+            f1 = s1[xm, y]
+            f2 = s2[xp, y]
+            f3 = s3[x, ym]
+            f4 = s4[x, yp]
+            f5 = s5[xm, ym]
+            f6 = s6[xp, yp]
+            f7 = s7[xm, yp]
+            f8 = s8[xp, ym]
+            rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
+            jx = (f1 + f5 + f7) - (f2 + f6 + f8)
+            jy = (f3 + f5 + f8) - (f4 + f6 + f7)
+            Fx = gx + fscale * force[x, y, 0]
+            Fy = gy + fscale * force[x, y, 1]
+            inv_rho = 1.0 / rho
+            ux = (jx + 0.5 * Fx) * inv_rho
+            uy = (jy + 0.5 * Fy) * inv_rho
+            usq = ux * ux + uy * uy
+            uF = ux * Fx + uy * Fy
+            base = 1.0 - 1.5 * usq
+            d0[x, y] = f0 - omega_p * (f0 - 0.4444444444444444 * rho * base) - sfp * 0.4444444444444444 * 3.0 * uF
+            cu = ux
+            cF = Fx
+            wr = 0.1111111111111111 * rho
+            dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.1111111111111111 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.1111111111111111 * 3.0 * cF
+            d1[x, y] = f1 - dp - dm
+            d2[x, y] = f2 - dp + dm
+            cu = uy
+            cF = Fy
+            wr = 0.1111111111111111 * rho
+            dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.1111111111111111 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.1111111111111111 * 3.0 * cF
+            d3[x, y] = f3 - dp - dm
+            d4[x, y] = f4 - dp + dm
+            cu = ux + uy
+            cF = Fx + Fy
+            wr = 0.027777777777777776 * rho
+            dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+            d5[x, y] = f5 - dp - dm
+            d6[x, y] = f6 - dp + dm
+            cu = ux - uy
+            cF = Fx - Fy
+            wr = 0.027777777777777776 * rho
+            dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+            d7[x, y] = f7 - dp - dm
+            d8[x, y] = f8 - dp + dm
+
+
+@numba.njit(**PARALLEL)
+def stream_collide_d2q9_force_store(s0, s1, s2, s3, s4, s5, s6, s7, s8,
+        d0, d1, d2, d3, d4, d5, d6, d7, d8,
+        force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale):  # pragma: no cover
+    """Fused pull-stream + TRT/BGK + Guo collision, D2Q9, per-cell force, storing rho and u.
+
+    ``s*`` hold post-collision populations of the previous step, one array
+    per direction (separate arguments so the compiler sees no aliasing);
+    ``d*`` receive the new post-collision populations. Periodic wrap on
+    every axis; walls act through ghost values written into ``s*`` by
+    ``_kernels.apply_links`` beforehand. See :mod:`fluid.collision`.
+    """
+    nx, ny = s0.shape
+    sfp = 1.0 - 0.5 * omega_p
+    sfm = 1.0 - 0.5 * omega_m
+    for x in numba.prange(nx):
+        xm = x - 1 if x > 0 else nx - 1
+        xp = x + 1 if x < nx - 1 else 0
+        for y in range(1, ny - 1):
+            f0 = s0[x, y]
+            f1 = s1[xm, y]
+            f2 = s2[xp, y]
+            f3 = s3[x, y - 1]
+            f4 = s4[x, y + 1]
+            f5 = s5[xm, y - 1]
+            f6 = s6[xp, y + 1]
+            f7 = s7[xm, y + 1]
+            f8 = s8[xp, y - 1]
+            rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
+            jx = (f1 + f5 + f7) - (f2 + f6 + f8)
+            jy = (f3 + f5 + f8) - (f4 + f6 + f7)
+            Fx = gx + fscale * force[x, y, 0]
+            Fy = gy + fscale * force[x, y, 1]
+            inv_rho = 1.0 / rho
+            ux = (jx + 0.5 * Fx) * inv_rho
+            uy = (jy + 0.5 * Fy) * inv_rho
+            usq = ux * ux + uy * uy
+            uF = ux * Fx + uy * Fy
+            rho_out[x, y] = rho
+            ux_out[x, y] = ux
+            uy_out[x, y] = uy
+            base = 1.0 - 1.5 * usq
+            d0[x, y] = f0 - omega_p * (f0 - 0.4444444444444444 * rho * base) - sfp * 0.4444444444444444 * 3.0 * uF
+            cu = ux
+            cF = Fx
+            wr = 0.1111111111111111 * rho
+            dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.1111111111111111 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.1111111111111111 * 3.0 * cF
+            d1[x, y] = f1 - dp - dm
+            d2[x, y] = f2 - dp + dm
+            cu = uy
+            cF = Fy
+            wr = 0.1111111111111111 * rho
+            dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.1111111111111111 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.1111111111111111 * 3.0 * cF
+            d3[x, y] = f3 - dp - dm
+            d4[x, y] = f4 - dp + dm
+            cu = ux + uy
+            cF = Fx + Fy
+            wr = 0.027777777777777776 * rho
+            dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+            d5[x, y] = f5 - dp - dm
+            d6[x, y] = f6 - dp + dm
+            cu = ux - uy
+            cF = Fx - Fy
+            wr = 0.027777777777777776 * rho
+            dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+            d7[x, y] = f7 - dp - dm
+            d8[x, y] = f8 - dp + dm
+        for e in range(min(2, ny)):
+            y = 0 if e == 0 else ny - 1
+            ym = y - 1 if y > 0 else ny - 1
+            yp = y + 1 if y < ny - 1 else 0
+            f0 = s0[x, y]
+            f1 = s1[xm, y]
+            f2 = s2[xp, y]
+            f3 = s3[x, ym]
+            f4 = s4[x, yp]
+            f5 = s5[xm, ym]
+            f6 = s6[xp, yp]
+            f7 = s7[xm, yp]
+            f8 = s8[xp, ym]
+            rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8
+            jx = (f1 + f5 + f7) - (f2 + f6 + f8)
+            jy = (f3 + f5 + f8) - (f4 + f6 + f7)
+            Fx = gx + fscale * force[x, y, 0]
+            Fy = gy + fscale * force[x, y, 1]
+            inv_rho = 1.0 / rho
+            ux = (jx + 0.5 * Fx) * inv_rho
+            uy = (jy + 0.5 * Fy) * inv_rho
+            usq = ux * ux + uy * uy
+            uF = ux * Fx + uy * Fy
+            rho_out[x, y] = rho
+            ux_out[x, y] = ux
+            uy_out[x, y] = uy
+            base = 1.0 - 1.5 * usq
+            d0[x, y] = f0 - omega_p * (f0 - 0.4444444444444444 * rho * base) - sfp * 0.4444444444444444 * 3.0 * uF
+            cu = ux
+            cF = Fx
+            wr = 0.1111111111111111 * rho
+            dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.1111111111111111 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.1111111111111111 * 3.0 * cF
+            d1[x, y] = f1 - dp - dm
+            d2[x, y] = f2 - dp + dm
+            cu = uy
+            cF = Fy
+            wr = 0.1111111111111111 * rho
+            dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.1111111111111111 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.1111111111111111 * 3.0 * cF
+            d3[x, y] = f3 - dp - dm
+            d4[x, y] = f4 - dp + dm
+            cu = ux + uy
+            cF = Fx + Fy
+            wr = 0.027777777777777776 * rho
+            dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+            d5[x, y] = f5 - dp - dm
+            d6[x, y] = f6 - dp + dm
+            cu = ux - uy
+            cF = Fx - Fy
+            wr = 0.027777777777777776 * rho
+            dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+            dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+            d7[x, y] = f7 - dp - dm
+            d8[x, y] = f8 - dp + dm
+
+
+@numba.njit(**HOT)
+def run_d2q9_force(fa, fb, n_steps, solid_cells, force, rho_out, ux_out, uy_out, omega_p,
+        omega_m, gx, gy, fscale, links, link_buf, cw):  # pragma: no cover
+    """Take ``n_steps`` D2Q9 steps with a per-cell force, alternating ``fa -> fb -> fa``.
+
+    ``fa`` (q, *shape) holds the current post-collision populations; after an
+    odd number of steps the result is in ``fb``. Each step: boundary links
+    (``_kernels.apply_links``), the fused kernel, then the solid cells are reset
+    to rest (``_kernels.reset_solid``; the kernel has no branch for them, and
+    their inputs are finite ghost or rest values). ``rho_out`` and ``u*_out``
+    are written on the last step only (solid cells there: reset by the caller).
+    """
+    n_cells = fa[0].size
+    fa2 = fa.reshape((9, n_cells))
+    fb2 = fb.reshape((9, n_cells))
+    for s in range(n_steps):
+        store = s == n_steps - 1
+        if s % 2 == 0:
+            apply_links(fa2, links, link_buf, cw[0], cw[1])
+            if not store:
+                stream_collide_d2q9_force(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8],
+                    fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8],
+                    force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale)
+            if store:
+                stream_collide_d2q9_force_store(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8],
+                    fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8],
+                    force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale)
+            reset_solid(fb2, solid_cells, cw[1])
+        else:
+            apply_links(fb2, links, link_buf, cw[0], cw[1])
+            if not store:
+                stream_collide_d2q9_force(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8],
+                    fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8],
+                    force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale)
+            if store:
+                stream_collide_d2q9_force_store(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8],
+                    fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8],
+                    force, rho_out, ux_out, uy_out, omega_p, omega_m, gx, gy, fscale)
+            reset_solid(fa2, solid_cells, cw[1])
 
 
 @numba.njit(**PARALLEL)
 def stream_collide_d3q19(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, s13, s14, s15, s16, s17, s18,
         d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11, d12, d13, d14, d15, d16, d17, d18,
-        solid, force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale,
-        use_solid, use_field, store):  # pragma: no cover - compiled
-    """One fused pull-stream + TRT/BGK + Guo collision step of D3Q19.
+        force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale):  # pragma: no cover
+    """Fused pull-stream + TRT/BGK + Guo collision, D3Q19.
 
     ``s*`` hold post-collision populations of the previous step, one array
     per direction (separate arguments so the compiler sees no aliasing);
@@ -249,32 +637,6 @@ def stream_collide_d3q19(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, 
                 f16 = s16[x, yp, z + 1]
                 f17 = s17[x, ym, z + 1]
                 f18 = s18[x, yp, z - 1]
-                if use_solid and solid[x, y, z]:
-                    d0[x, y, z] = 0.3333333333333333
-                    d1[x, y, z] = 0.05555555555555555
-                    d2[x, y, z] = 0.05555555555555555
-                    d3[x, y, z] = 0.05555555555555555
-                    d4[x, y, z] = 0.05555555555555555
-                    d5[x, y, z] = 0.05555555555555555
-                    d6[x, y, z] = 0.05555555555555555
-                    d7[x, y, z] = 0.027777777777777776
-                    d8[x, y, z] = 0.027777777777777776
-                    d9[x, y, z] = 0.027777777777777776
-                    d10[x, y, z] = 0.027777777777777776
-                    d11[x, y, z] = 0.027777777777777776
-                    d12[x, y, z] = 0.027777777777777776
-                    d13[x, y, z] = 0.027777777777777776
-                    d14[x, y, z] = 0.027777777777777776
-                    d15[x, y, z] = 0.027777777777777776
-                    d16[x, y, z] = 0.027777777777777776
-                    d17[x, y, z] = 0.027777777777777776
-                    d18[x, y, z] = 0.027777777777777776
-                    if store:
-                        rho_out[x, y, z] = 1.0
-                        ux_out[x, y, z] = 0.0
-                        uy_out[x, y, z] = 0.0
-                        uz_out[x, y, z] = 0.0
-                    continue
                 rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
                 jx = (f1 + f7 + f9 + f11 + f13) - (f2 + f8 + f10 + f12 + f14)
                 jy = (f3 + f7 + f14 + f15 + f17) - (f4 + f8 + f13 + f16 + f18)
@@ -282,21 +644,12 @@ def stream_collide_d3q19(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, 
                 Fx = gx
                 Fy = gy
                 Fz = gz
-                if use_field:
-                    Fx += fscale * force[x, y, z, 0]
-                    Fy += fscale * force[x, y, z, 1]
-                    Fz += fscale * force[x, y, z, 2]
                 inv_rho = 1.0 / rho
                 ux = (jx + 0.5 * Fx) * inv_rho
                 uy = (jy + 0.5 * Fy) * inv_rho
                 uz = (jz + 0.5 * Fz) * inv_rho
                 usq = ux * ux + uy * uy + uz * uz
                 uF = ux * Fx + uy * Fy + uz * Fz
-                if store:
-                    rho_out[x, y, z] = rho
-                    ux_out[x, y, z] = ux
-                    uy_out[x, y, z] = uy
-                    uz_out[x, y, z] = uz
                 base = 1.0 - 1.5 * usq
                 d0[x, y, z] = f0 - omega_p * (f0 - 0.3333333333333333 * rho * base) - sfp * 0.3333333333333333 * 3.0 * uF
                 cu = ux
@@ -385,32 +738,6 @@ def stream_collide_d3q19(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, 
                 f16 = s16[x, yp, zp]
                 f17 = s17[x, ym, zp]
                 f18 = s18[x, yp, zm]
-                if use_solid and solid[x, y, z]:
-                    d0[x, y, z] = 0.3333333333333333
-                    d1[x, y, z] = 0.05555555555555555
-                    d2[x, y, z] = 0.05555555555555555
-                    d3[x, y, z] = 0.05555555555555555
-                    d4[x, y, z] = 0.05555555555555555
-                    d5[x, y, z] = 0.05555555555555555
-                    d6[x, y, z] = 0.05555555555555555
-                    d7[x, y, z] = 0.027777777777777776
-                    d8[x, y, z] = 0.027777777777777776
-                    d9[x, y, z] = 0.027777777777777776
-                    d10[x, y, z] = 0.027777777777777776
-                    d11[x, y, z] = 0.027777777777777776
-                    d12[x, y, z] = 0.027777777777777776
-                    d13[x, y, z] = 0.027777777777777776
-                    d14[x, y, z] = 0.027777777777777776
-                    d15[x, y, z] = 0.027777777777777776
-                    d16[x, y, z] = 0.027777777777777776
-                    d17[x, y, z] = 0.027777777777777776
-                    d18[x, y, z] = 0.027777777777777776
-                    if store:
-                        rho_out[x, y, z] = 1.0
-                        ux_out[x, y, z] = 0.0
-                        uy_out[x, y, z] = 0.0
-                        uz_out[x, y, z] = 0.0
-                    continue
                 rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
                 jx = (f1 + f7 + f9 + f11 + f13) - (f2 + f8 + f10 + f12 + f14)
                 jy = (f3 + f7 + f14 + f15 + f17) - (f4 + f8 + f13 + f16 + f18)
@@ -418,21 +745,242 @@ def stream_collide_d3q19(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, 
                 Fx = gx
                 Fy = gy
                 Fz = gz
-                if use_field:
-                    Fx += fscale * force[x, y, z, 0]
-                    Fy += fscale * force[x, y, z, 1]
-                    Fz += fscale * force[x, y, z, 2]
                 inv_rho = 1.0 / rho
                 ux = (jx + 0.5 * Fx) * inv_rho
                 uy = (jy + 0.5 * Fy) * inv_rho
                 uz = (jz + 0.5 * Fz) * inv_rho
                 usq = ux * ux + uy * uy + uz * uz
                 uF = ux * Fx + uy * Fy + uz * Fz
-                if store:
-                    rho_out[x, y, z] = rho
-                    ux_out[x, y, z] = ux
-                    uy_out[x, y, z] = uy
-                    uz_out[x, y, z] = uz
+                base = 1.0 - 1.5 * usq
+                d0[x, y, z] = f0 - omega_p * (f0 - 0.3333333333333333 * rho * base) - sfp * 0.3333333333333333 * 3.0 * uF
+                cu = ux
+                cF = Fx
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d1[x, y, z] = f1 - dp - dm
+                d2[x, y, z] = f2 - dp + dm
+                cu = uy
+                cF = Fy
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d3[x, y, z] = f3 - dp - dm
+                d4[x, y, z] = f4 - dp + dm
+                cu = uz
+                cF = Fz
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d5[x, y, z] = f5 - dp - dm
+                d6[x, y, z] = f6 - dp + dm
+                cu = ux + uy
+                cF = Fx + Fy
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d7[x, y, z] = f7 - dp - dm
+                d8[x, y, z] = f8 - dp + dm
+                cu = ux + uz
+                cF = Fx + Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f9 + f10) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f9 - f10) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d9[x, y, z] = f9 - dp - dm
+                d10[x, y, z] = f10 - dp + dm
+                cu = ux - uz
+                cF = Fx - Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f11 + f12) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f11 - f12) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d11[x, y, z] = f11 - dp - dm
+                d12[x, y, z] = f12 - dp + dm
+                cu = ux - uy
+                cF = Fx - Fy
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f13 + f14) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f13 - f14) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d13[x, y, z] = f13 - dp - dm
+                d14[x, y, z] = f14 - dp + dm
+                cu = uy + uz
+                cF = Fy + Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f15 + f16) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f15 - f16) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d15[x, y, z] = f15 - dp - dm
+                d16[x, y, z] = f16 - dp + dm
+                cu = uy - uz
+                cF = Fy - Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f17 + f18) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f17 - f18) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d17[x, y, z] = f17 - dp - dm
+                d18[x, y, z] = f18 - dp + dm
+
+
+@numba.njit(**PARALLEL)
+def stream_collide_d3q19_store(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, s13, s14, s15, s16, s17, s18,
+        d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11, d12, d13, d14, d15, d16, d17, d18,
+        force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale):  # pragma: no cover
+    """Fused pull-stream + TRT/BGK + Guo collision, D3Q19, storing rho and u.
+
+    ``s*`` hold post-collision populations of the previous step, one array
+    per direction (separate arguments so the compiler sees no aliasing);
+    ``d*`` receive the new post-collision populations. Periodic wrap on
+    every axis; walls act through ghost values written into ``s*`` by
+    ``_kernels.apply_links`` beforehand. See :mod:`fluid.collision`.
+    """
+    nx, ny, nz = s0.shape
+    sfp = 1.0 - 0.5 * omega_p
+    sfm = 1.0 - 0.5 * omega_m
+    for x in numba.prange(nx):
+        xm = x - 1 if x > 0 else nx - 1
+        xp = x + 1 if x < nx - 1 else 0
+        for y in range(ny):
+            ym = y - 1 if y > 0 else ny - 1
+            yp = y + 1 if y < ny - 1 else 0
+            for z in range(1, nz - 1):
+                f0 = s0[x, y, z]
+                f1 = s1[xm, y, z]
+                f2 = s2[xp, y, z]
+                f3 = s3[x, ym, z]
+                f4 = s4[x, yp, z]
+                f5 = s5[x, y, z - 1]
+                f6 = s6[x, y, z + 1]
+                f7 = s7[xm, ym, z]
+                f8 = s8[xp, yp, z]
+                f9 = s9[xm, y, z - 1]
+                f10 = s10[xp, y, z + 1]
+                f11 = s11[xm, y, z + 1]
+                f12 = s12[xp, y, z - 1]
+                f13 = s13[xm, yp, z]
+                f14 = s14[xp, ym, z]
+                f15 = s15[x, ym, z - 1]
+                f16 = s16[x, yp, z + 1]
+                f17 = s17[x, ym, z + 1]
+                f18 = s18[x, yp, z - 1]
+                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
+                jx = (f1 + f7 + f9 + f11 + f13) - (f2 + f8 + f10 + f12 + f14)
+                jy = (f3 + f7 + f14 + f15 + f17) - (f4 + f8 + f13 + f16 + f18)
+                jz = (f5 + f9 + f12 + f15 + f18) - (f6 + f10 + f11 + f16 + f17)
+                Fx = gx
+                Fy = gy
+                Fz = gz
+                inv_rho = 1.0 / rho
+                ux = (jx + 0.5 * Fx) * inv_rho
+                uy = (jy + 0.5 * Fy) * inv_rho
+                uz = (jz + 0.5 * Fz) * inv_rho
+                usq = ux * ux + uy * uy + uz * uz
+                uF = ux * Fx + uy * Fy + uz * Fz
+                rho_out[x, y, z] = rho
+                ux_out[x, y, z] = ux
+                uy_out[x, y, z] = uy
+                uz_out[x, y, z] = uz
+                base = 1.0 - 1.5 * usq
+                d0[x, y, z] = f0 - omega_p * (f0 - 0.3333333333333333 * rho * base) - sfp * 0.3333333333333333 * 3.0 * uF
+                cu = ux
+                cF = Fx
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d1[x, y, z] = f1 - dp - dm
+                d2[x, y, z] = f2 - dp + dm
+                cu = uy
+                cF = Fy
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d3[x, y, z] = f3 - dp - dm
+                d4[x, y, z] = f4 - dp + dm
+                cu = uz
+                cF = Fz
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d5[x, y, z] = f5 - dp - dm
+                d6[x, y, z] = f6 - dp + dm
+                cu = ux + uy
+                cF = Fx + Fy
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d7[x, y, z] = f7 - dp - dm
+                d8[x, y, z] = f8 - dp + dm
+                cu = ux + uz
+                cF = Fx + Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f9 + f10) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f9 - f10) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d9[x, y, z] = f9 - dp - dm
+                d10[x, y, z] = f10 - dp + dm
+                cu = ux - uz
+                cF = Fx - Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f11 + f12) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f11 - f12) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d11[x, y, z] = f11 - dp - dm
+                d12[x, y, z] = f12 - dp + dm
+                cu = ux - uy
+                cF = Fx - Fy
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f13 + f14) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f13 - f14) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d13[x, y, z] = f13 - dp - dm
+                d14[x, y, z] = f14 - dp + dm
+                cu = uy + uz
+                cF = Fy + Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f15 + f16) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f15 - f16) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d15[x, y, z] = f15 - dp - dm
+                d16[x, y, z] = f16 - dp + dm
+                cu = uy - uz
+                cF = Fy - Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f17 + f18) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f17 - f18) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d17[x, y, z] = f17 - dp - dm
+                d18[x, y, z] = f18 - dp + dm
+            for e in range(min(2, nz)):
+                z = 0 if e == 0 else nz - 1
+                zm = z - 1 if z > 0 else nz - 1
+                zp = z + 1 if z < nz - 1 else 0
+                f0 = s0[x, y, z]
+                f1 = s1[xm, y, z]
+                f2 = s2[xp, y, z]
+                f3 = s3[x, ym, z]
+                f4 = s4[x, yp, z]
+                f5 = s5[x, y, zm]
+                f6 = s6[x, y, zp]
+                f7 = s7[xm, ym, z]
+                f8 = s8[xp, yp, z]
+                f9 = s9[xm, y, zm]
+                f10 = s10[xp, y, zp]
+                f11 = s11[xm, y, zp]
+                f12 = s12[xp, y, zm]
+                f13 = s13[xm, yp, z]
+                f14 = s14[xp, ym, z]
+                f15 = s15[x, ym, zm]
+                f16 = s16[x, yp, zp]
+                f17 = s17[x, ym, zp]
+                f18 = s18[x, yp, zm]
+                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
+                jx = (f1 + f7 + f9 + f11 + f13) - (f2 + f8 + f10 + f12 + f14)
+                jy = (f3 + f7 + f14 + f15 + f17) - (f4 + f8 + f13 + f16 + f18)
+                jz = (f5 + f9 + f12 + f15 + f18) - (f6 + f10 + f11 + f16 + f17)
+                Fx = gx
+                Fy = gy
+                Fz = gz
+                inv_rho = 1.0 / rho
+                ux = (jx + 0.5 * Fx) * inv_rho
+                uy = (jy + 0.5 * Fy) * inv_rho
+                uz = (jz + 0.5 * Fz) * inv_rho
+                usq = ux * ux + uy * uy + uz * uz
+                uF = ux * Fx + uy * Fy + uz * Fz
+                rho_out[x, y, z] = rho
+                ux_out[x, y, z] = ux
+                uy_out[x, y, z] = uy
+                uz_out[x, y, z] = uz
                 base = 1.0 - 1.5 * usq
                 d0[x, y, z] = f0 - omega_p * (f0 - 0.3333333333333333 * rho * base) - sfp * 0.3333333333333333 * 3.0 * uF
                 cu = ux
@@ -501,14 +1049,16 @@ def stream_collide_d3q19(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, 
 
 
 @numba.njit(**HOT)
-def run_d3q19(fa, fb, n_steps, solid, force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m,
-        gx, gy, gz, fscale, use_solid, use_field, links, link_buf, cw):  # pragma: no cover
+def run_d3q19(fa, fb, n_steps, solid_cells, force, rho_out, ux_out, uy_out, uz_out, omega_p,
+        omega_m, gx, gy, gz, fscale, links, link_buf, cw):  # pragma: no cover
     """Take ``n_steps`` D3Q19 steps, alternating ``fa -> fb -> fa``.
 
     ``fa`` (q, *shape) holds the current post-collision populations; after an
-    odd number of steps the result is in ``fb``. Macroscopic fields are
-    stored on the last step only. ``links`` is the tuple of link arrays of
-    :func:`fluid._kernels.apply_links`; ``cw`` = (c, w) of the stencil.
+    odd number of steps the result is in ``fb``. Each step: boundary links
+    (``_kernels.apply_links``), the fused kernel, then the solid cells are reset
+    to rest (``_kernels.reset_solid``; the kernel has no branch for them, and
+    their inputs are finite ghost or rest values). ``rho_out`` and ``u*_out``
+    are written on the last step only (solid cells there: reset by the caller).
     """
     n_cells = fa[0].size
     fa2 = fa.reshape((19, n_cells))
@@ -517,24 +1067,526 @@ def run_d3q19(fa, fb, n_steps, solid, force, rho_out, ux_out, uy_out, uz_out, om
         store = s == n_steps - 1
         if s % 2 == 0:
             apply_links(fa2, links, link_buf, cw[0], cw[1])
-            stream_collide_d3q19(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18],
-                fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18],
-                solid, force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale,
-                use_solid, use_field, store)
+            if not store:
+                stream_collide_d3q19(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18],
+                    fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            if store:
+                stream_collide_d3q19_store(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18],
+                    fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            reset_solid(fb2, solid_cells, cw[1])
         else:
             apply_links(fb2, links, link_buf, cw[0], cw[1])
-            stream_collide_d3q19(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18],
-                fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18],
-                solid, force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale,
-                use_solid, use_field, store)
+            if not store:
+                stream_collide_d3q19(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18],
+                    fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            if store:
+                stream_collide_d3q19_store(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18],
+                    fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            reset_solid(fa2, solid_cells, cw[1])
+
+
+@numba.njit(**PARALLEL)
+def stream_collide_d3q19_force(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, s13, s14, s15, s16, s17, s18,
+        d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11, d12, d13, d14, d15, d16, d17, d18,
+        force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale):  # pragma: no cover
+    """Fused pull-stream + TRT/BGK + Guo collision, D3Q19, per-cell force.
+
+    ``s*`` hold post-collision populations of the previous step, one array
+    per direction (separate arguments so the compiler sees no aliasing);
+    ``d*`` receive the new post-collision populations. Periodic wrap on
+    every axis; walls act through ghost values written into ``s*`` by
+    ``_kernels.apply_links`` beforehand. See :mod:`fluid.collision`.
+    """
+    nx, ny, nz = s0.shape
+    sfp = 1.0 - 0.5 * omega_p
+    sfm = 1.0 - 0.5 * omega_m
+    for x in numba.prange(nx):
+        xm = x - 1 if x > 0 else nx - 1
+        xp = x + 1 if x < nx - 1 else 0
+        for y in range(ny):
+            ym = y - 1 if y > 0 else ny - 1
+            yp = y + 1 if y < ny - 1 else 0
+            for z in range(1, nz - 1):
+                f0 = s0[x, y, z]
+                f1 = s1[xm, y, z]
+                f2 = s2[xp, y, z]
+                f3 = s3[x, ym, z]
+                f4 = s4[x, yp, z]
+                f5 = s5[x, y, z - 1]
+                f6 = s6[x, y, z + 1]
+                f7 = s7[xm, ym, z]
+                f8 = s8[xp, yp, z]
+                f9 = s9[xm, y, z - 1]
+                f10 = s10[xp, y, z + 1]
+                f11 = s11[xm, y, z + 1]
+                f12 = s12[xp, y, z - 1]
+                f13 = s13[xm, yp, z]
+                f14 = s14[xp, ym, z]
+                f15 = s15[x, ym, z - 1]
+                f16 = s16[x, yp, z + 1]
+                f17 = s17[x, ym, z + 1]
+                f18 = s18[x, yp, z - 1]
+                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
+                jx = (f1 + f7 + f9 + f11 + f13) - (f2 + f8 + f10 + f12 + f14)
+                jy = (f3 + f7 + f14 + f15 + f17) - (f4 + f8 + f13 + f16 + f18)
+                jz = (f5 + f9 + f12 + f15 + f18) - (f6 + f10 + f11 + f16 + f17)
+                Fx = gx + fscale * force[x, y, z, 0]
+                Fy = gy + fscale * force[x, y, z, 1]
+                Fz = gz + fscale * force[x, y, z, 2]
+                inv_rho = 1.0 / rho
+                ux = (jx + 0.5 * Fx) * inv_rho
+                uy = (jy + 0.5 * Fy) * inv_rho
+                uz = (jz + 0.5 * Fz) * inv_rho
+                usq = ux * ux + uy * uy + uz * uz
+                uF = ux * Fx + uy * Fy + uz * Fz
+                base = 1.0 - 1.5 * usq
+                d0[x, y, z] = f0 - omega_p * (f0 - 0.3333333333333333 * rho * base) - sfp * 0.3333333333333333 * 3.0 * uF
+                cu = ux
+                cF = Fx
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d1[x, y, z] = f1 - dp - dm
+                d2[x, y, z] = f2 - dp + dm
+                cu = uy
+                cF = Fy
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d3[x, y, z] = f3 - dp - dm
+                d4[x, y, z] = f4 - dp + dm
+                cu = uz
+                cF = Fz
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d5[x, y, z] = f5 - dp - dm
+                d6[x, y, z] = f6 - dp + dm
+                cu = ux + uy
+                cF = Fx + Fy
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d7[x, y, z] = f7 - dp - dm
+                d8[x, y, z] = f8 - dp + dm
+                cu = ux + uz
+                cF = Fx + Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f9 + f10) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f9 - f10) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d9[x, y, z] = f9 - dp - dm
+                d10[x, y, z] = f10 - dp + dm
+                cu = ux - uz
+                cF = Fx - Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f11 + f12) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f11 - f12) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d11[x, y, z] = f11 - dp - dm
+                d12[x, y, z] = f12 - dp + dm
+                cu = ux - uy
+                cF = Fx - Fy
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f13 + f14) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f13 - f14) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d13[x, y, z] = f13 - dp - dm
+                d14[x, y, z] = f14 - dp + dm
+                cu = uy + uz
+                cF = Fy + Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f15 + f16) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f15 - f16) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d15[x, y, z] = f15 - dp - dm
+                d16[x, y, z] = f16 - dp + dm
+                cu = uy - uz
+                cF = Fy - Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f17 + f18) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f17 - f18) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d17[x, y, z] = f17 - dp - dm
+                d18[x, y, z] = f18 - dp + dm
+            for e in range(min(2, nz)):
+                z = 0 if e == 0 else nz - 1
+                zm = z - 1 if z > 0 else nz - 1
+                zp = z + 1 if z < nz - 1 else 0
+                f0 = s0[x, y, z]
+                f1 = s1[xm, y, z]
+                f2 = s2[xp, y, z]
+                f3 = s3[x, ym, z]
+                f4 = s4[x, yp, z]
+                f5 = s5[x, y, zm]
+                f6 = s6[x, y, zp]
+                f7 = s7[xm, ym, z]
+                f8 = s8[xp, yp, z]
+                f9 = s9[xm, y, zm]
+                f10 = s10[xp, y, zp]
+                f11 = s11[xm, y, zp]
+                f12 = s12[xp, y, zm]
+                f13 = s13[xm, yp, z]
+                f14 = s14[xp, ym, z]
+                f15 = s15[x, ym, zm]
+                f16 = s16[x, yp, zp]
+                f17 = s17[x, ym, zp]
+                f18 = s18[x, yp, zm]
+                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
+                jx = (f1 + f7 + f9 + f11 + f13) - (f2 + f8 + f10 + f12 + f14)
+                jy = (f3 + f7 + f14 + f15 + f17) - (f4 + f8 + f13 + f16 + f18)
+                jz = (f5 + f9 + f12 + f15 + f18) - (f6 + f10 + f11 + f16 + f17)
+                Fx = gx + fscale * force[x, y, z, 0]
+                Fy = gy + fscale * force[x, y, z, 1]
+                Fz = gz + fscale * force[x, y, z, 2]
+                inv_rho = 1.0 / rho
+                ux = (jx + 0.5 * Fx) * inv_rho
+                uy = (jy + 0.5 * Fy) * inv_rho
+                uz = (jz + 0.5 * Fz) * inv_rho
+                usq = ux * ux + uy * uy + uz * uz
+                uF = ux * Fx + uy * Fy + uz * Fz
+                base = 1.0 - 1.5 * usq
+                d0[x, y, z] = f0 - omega_p * (f0 - 0.3333333333333333 * rho * base) - sfp * 0.3333333333333333 * 3.0 * uF
+                cu = ux
+                cF = Fx
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d1[x, y, z] = f1 - dp - dm
+                d2[x, y, z] = f2 - dp + dm
+                cu = uy
+                cF = Fy
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d3[x, y, z] = f3 - dp - dm
+                d4[x, y, z] = f4 - dp + dm
+                cu = uz
+                cF = Fz
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d5[x, y, z] = f5 - dp - dm
+                d6[x, y, z] = f6 - dp + dm
+                cu = ux + uy
+                cF = Fx + Fy
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d7[x, y, z] = f7 - dp - dm
+                d8[x, y, z] = f8 - dp + dm
+                cu = ux + uz
+                cF = Fx + Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f9 + f10) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f9 - f10) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d9[x, y, z] = f9 - dp - dm
+                d10[x, y, z] = f10 - dp + dm
+                cu = ux - uz
+                cF = Fx - Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f11 + f12) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f11 - f12) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d11[x, y, z] = f11 - dp - dm
+                d12[x, y, z] = f12 - dp + dm
+                cu = ux - uy
+                cF = Fx - Fy
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f13 + f14) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f13 - f14) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d13[x, y, z] = f13 - dp - dm
+                d14[x, y, z] = f14 - dp + dm
+                cu = uy + uz
+                cF = Fy + Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f15 + f16) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f15 - f16) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d15[x, y, z] = f15 - dp - dm
+                d16[x, y, z] = f16 - dp + dm
+                cu = uy - uz
+                cF = Fy - Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f17 + f18) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f17 - f18) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d17[x, y, z] = f17 - dp - dm
+                d18[x, y, z] = f18 - dp + dm
+
+
+@numba.njit(**PARALLEL)
+def stream_collide_d3q19_force_store(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, s13, s14, s15, s16, s17, s18,
+        d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11, d12, d13, d14, d15, d16, d17, d18,
+        force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale):  # pragma: no cover
+    """Fused pull-stream + TRT/BGK + Guo collision, D3Q19, per-cell force, storing rho and u.
+
+    ``s*`` hold post-collision populations of the previous step, one array
+    per direction (separate arguments so the compiler sees no aliasing);
+    ``d*`` receive the new post-collision populations. Periodic wrap on
+    every axis; walls act through ghost values written into ``s*`` by
+    ``_kernels.apply_links`` beforehand. See :mod:`fluid.collision`.
+    """
+    nx, ny, nz = s0.shape
+    sfp = 1.0 - 0.5 * omega_p
+    sfm = 1.0 - 0.5 * omega_m
+    for x in numba.prange(nx):
+        xm = x - 1 if x > 0 else nx - 1
+        xp = x + 1 if x < nx - 1 else 0
+        for y in range(ny):
+            ym = y - 1 if y > 0 else ny - 1
+            yp = y + 1 if y < ny - 1 else 0
+            for z in range(1, nz - 1):
+                f0 = s0[x, y, z]
+                f1 = s1[xm, y, z]
+                f2 = s2[xp, y, z]
+                f3 = s3[x, ym, z]
+                f4 = s4[x, yp, z]
+                f5 = s5[x, y, z - 1]
+                f6 = s6[x, y, z + 1]
+                f7 = s7[xm, ym, z]
+                f8 = s8[xp, yp, z]
+                f9 = s9[xm, y, z - 1]
+                f10 = s10[xp, y, z + 1]
+                f11 = s11[xm, y, z + 1]
+                f12 = s12[xp, y, z - 1]
+                f13 = s13[xm, yp, z]
+                f14 = s14[xp, ym, z]
+                f15 = s15[x, ym, z - 1]
+                f16 = s16[x, yp, z + 1]
+                f17 = s17[x, ym, z + 1]
+                f18 = s18[x, yp, z - 1]
+                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
+                jx = (f1 + f7 + f9 + f11 + f13) - (f2 + f8 + f10 + f12 + f14)
+                jy = (f3 + f7 + f14 + f15 + f17) - (f4 + f8 + f13 + f16 + f18)
+                jz = (f5 + f9 + f12 + f15 + f18) - (f6 + f10 + f11 + f16 + f17)
+                Fx = gx + fscale * force[x, y, z, 0]
+                Fy = gy + fscale * force[x, y, z, 1]
+                Fz = gz + fscale * force[x, y, z, 2]
+                inv_rho = 1.0 / rho
+                ux = (jx + 0.5 * Fx) * inv_rho
+                uy = (jy + 0.5 * Fy) * inv_rho
+                uz = (jz + 0.5 * Fz) * inv_rho
+                usq = ux * ux + uy * uy + uz * uz
+                uF = ux * Fx + uy * Fy + uz * Fz
+                rho_out[x, y, z] = rho
+                ux_out[x, y, z] = ux
+                uy_out[x, y, z] = uy
+                uz_out[x, y, z] = uz
+                base = 1.0 - 1.5 * usq
+                d0[x, y, z] = f0 - omega_p * (f0 - 0.3333333333333333 * rho * base) - sfp * 0.3333333333333333 * 3.0 * uF
+                cu = ux
+                cF = Fx
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d1[x, y, z] = f1 - dp - dm
+                d2[x, y, z] = f2 - dp + dm
+                cu = uy
+                cF = Fy
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d3[x, y, z] = f3 - dp - dm
+                d4[x, y, z] = f4 - dp + dm
+                cu = uz
+                cF = Fz
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d5[x, y, z] = f5 - dp - dm
+                d6[x, y, z] = f6 - dp + dm
+                cu = ux + uy
+                cF = Fx + Fy
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d7[x, y, z] = f7 - dp - dm
+                d8[x, y, z] = f8 - dp + dm
+                cu = ux + uz
+                cF = Fx + Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f9 + f10) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f9 - f10) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d9[x, y, z] = f9 - dp - dm
+                d10[x, y, z] = f10 - dp + dm
+                cu = ux - uz
+                cF = Fx - Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f11 + f12) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f11 - f12) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d11[x, y, z] = f11 - dp - dm
+                d12[x, y, z] = f12 - dp + dm
+                cu = ux - uy
+                cF = Fx - Fy
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f13 + f14) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f13 - f14) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d13[x, y, z] = f13 - dp - dm
+                d14[x, y, z] = f14 - dp + dm
+                cu = uy + uz
+                cF = Fy + Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f15 + f16) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f15 - f16) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d15[x, y, z] = f15 - dp - dm
+                d16[x, y, z] = f16 - dp + dm
+                cu = uy - uz
+                cF = Fy - Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f17 + f18) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f17 - f18) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d17[x, y, z] = f17 - dp - dm
+                d18[x, y, z] = f18 - dp + dm
+            for e in range(min(2, nz)):
+                z = 0 if e == 0 else nz - 1
+                zm = z - 1 if z > 0 else nz - 1
+                zp = z + 1 if z < nz - 1 else 0
+                f0 = s0[x, y, z]
+                f1 = s1[xm, y, z]
+                f2 = s2[xp, y, z]
+                f3 = s3[x, ym, z]
+                f4 = s4[x, yp, z]
+                f5 = s5[x, y, zm]
+                f6 = s6[x, y, zp]
+                f7 = s7[xm, ym, z]
+                f8 = s8[xp, yp, z]
+                f9 = s9[xm, y, zm]
+                f10 = s10[xp, y, zp]
+                f11 = s11[xm, y, zp]
+                f12 = s12[xp, y, zm]
+                f13 = s13[xm, yp, z]
+                f14 = s14[xp, ym, z]
+                f15 = s15[x, ym, zm]
+                f16 = s16[x, yp, zp]
+                f17 = s17[x, ym, zp]
+                f18 = s18[x, yp, zm]
+                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18
+                jx = (f1 + f7 + f9 + f11 + f13) - (f2 + f8 + f10 + f12 + f14)
+                jy = (f3 + f7 + f14 + f15 + f17) - (f4 + f8 + f13 + f16 + f18)
+                jz = (f5 + f9 + f12 + f15 + f18) - (f6 + f10 + f11 + f16 + f17)
+                Fx = gx + fscale * force[x, y, z, 0]
+                Fy = gy + fscale * force[x, y, z, 1]
+                Fz = gz + fscale * force[x, y, z, 2]
+                inv_rho = 1.0 / rho
+                ux = (jx + 0.5 * Fx) * inv_rho
+                uy = (jy + 0.5 * Fy) * inv_rho
+                uz = (jz + 0.5 * Fz) * inv_rho
+                usq = ux * ux + uy * uy + uz * uz
+                uF = ux * Fx + uy * Fy + uz * Fz
+                rho_out[x, y, z] = rho
+                ux_out[x, y, z] = ux
+                uy_out[x, y, z] = uy
+                uz_out[x, y, z] = uz
+                base = 1.0 - 1.5 * usq
+                d0[x, y, z] = f0 - omega_p * (f0 - 0.3333333333333333 * rho * base) - sfp * 0.3333333333333333 * 3.0 * uF
+                cu = ux
+                cF = Fx
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d1[x, y, z] = f1 - dp - dm
+                d2[x, y, z] = f2 - dp + dm
+                cu = uy
+                cF = Fy
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d3[x, y, z] = f3 - dp - dm
+                d4[x, y, z] = f4 - dp + dm
+                cu = uz
+                cF = Fz
+                wr = 0.05555555555555555 * rho
+                dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.05555555555555555 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.05555555555555555 * 3.0 * cF
+                d5[x, y, z] = f5 - dp - dm
+                d6[x, y, z] = f6 - dp + dm
+                cu = ux + uy
+                cF = Fx + Fy
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d7[x, y, z] = f7 - dp - dm
+                d8[x, y, z] = f8 - dp + dm
+                cu = ux + uz
+                cF = Fx + Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f9 + f10) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f9 - f10) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d9[x, y, z] = f9 - dp - dm
+                d10[x, y, z] = f10 - dp + dm
+                cu = ux - uz
+                cF = Fx - Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f11 + f12) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f11 - f12) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d11[x, y, z] = f11 - dp - dm
+                d12[x, y, z] = f12 - dp + dm
+                cu = ux - uy
+                cF = Fx - Fy
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f13 + f14) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f13 - f14) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d13[x, y, z] = f13 - dp - dm
+                d14[x, y, z] = f14 - dp + dm
+                cu = uy + uz
+                cF = Fy + Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f15 + f16) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f15 - f16) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d15[x, y, z] = f15 - dp - dm
+                d16[x, y, z] = f16 - dp + dm
+                cu = uy - uz
+                cF = Fy - Fz
+                wr = 0.027777777777777776 * rho
+                dp = omega_p * (0.5 * (f17 + f18) - wr * (base + 4.5 * cu * cu)) - sfp * 0.027777777777777776 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f17 - f18) - wr * 3.0 * cu) - sfm * 0.027777777777777776 * 3.0 * cF
+                d17[x, y, z] = f17 - dp - dm
+                d18[x, y, z] = f18 - dp + dm
+
+
+@numba.njit(**HOT)
+def run_d3q19_force(fa, fb, n_steps, solid_cells, force, rho_out, ux_out, uy_out, uz_out, omega_p,
+        omega_m, gx, gy, gz, fscale, links, link_buf, cw):  # pragma: no cover
+    """Take ``n_steps`` D3Q19 steps with a per-cell force, alternating ``fa -> fb -> fa``.
+
+    ``fa`` (q, *shape) holds the current post-collision populations; after an
+    odd number of steps the result is in ``fb``. Each step: boundary links
+    (``_kernels.apply_links``), the fused kernel, then the solid cells are reset
+    to rest (``_kernels.reset_solid``; the kernel has no branch for them, and
+    their inputs are finite ghost or rest values). ``rho_out`` and ``u*_out``
+    are written on the last step only (solid cells there: reset by the caller).
+    """
+    n_cells = fa[0].size
+    fa2 = fa.reshape((19, n_cells))
+    fb2 = fb.reshape((19, n_cells))
+    for s in range(n_steps):
+        store = s == n_steps - 1
+        if s % 2 == 0:
+            apply_links(fa2, links, link_buf, cw[0], cw[1])
+            if not store:
+                stream_collide_d3q19_force(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18],
+                    fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            if store:
+                stream_collide_d3q19_force_store(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18],
+                    fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            reset_solid(fb2, solid_cells, cw[1])
+        else:
+            apply_links(fb2, links, link_buf, cw[0], cw[1])
+            if not store:
+                stream_collide_d3q19_force(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18],
+                    fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            if store:
+                stream_collide_d3q19_force_store(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18],
+                    fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            reset_solid(fa2, solid_cells, cw[1])
 
 
 @numba.njit(**PARALLEL)
 def stream_collide_d3q27(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, s13, s14, s15, s16, s17, s18, s19, s20, s21, s22, s23, s24, s25, s26,
         d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11, d12, d13, d14, d15, d16, d17, d18, d19, d20, d21, d22, d23, d24, d25, d26,
-        solid, force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale,
-        use_solid, use_field, store):  # pragma: no cover - compiled
-    """One fused pull-stream + TRT/BGK + Guo collision step of D3Q27.
+        force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale):  # pragma: no cover
+    """Fused pull-stream + TRT/BGK + Guo collision, D3Q27.
 
     ``s*`` hold post-collision populations of the previous step, one array
     per direction (separate arguments so the compiler sees no aliasing);
@@ -579,40 +1631,6 @@ def stream_collide_d3q27(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, 
                 f24 = s24[xp, ym, z + 1]
                 f25 = s25[xm, yp, z + 1]
                 f26 = s26[xp, ym, z - 1]
-                if use_solid and solid[x, y, z]:
-                    d0[x, y, z] = 0.2962962962962963
-                    d1[x, y, z] = 0.07407407407407407
-                    d2[x, y, z] = 0.07407407407407407
-                    d3[x, y, z] = 0.07407407407407407
-                    d4[x, y, z] = 0.07407407407407407
-                    d5[x, y, z] = 0.07407407407407407
-                    d6[x, y, z] = 0.07407407407407407
-                    d7[x, y, z] = 0.018518518518518517
-                    d8[x, y, z] = 0.018518518518518517
-                    d9[x, y, z] = 0.018518518518518517
-                    d10[x, y, z] = 0.018518518518518517
-                    d11[x, y, z] = 0.018518518518518517
-                    d12[x, y, z] = 0.018518518518518517
-                    d13[x, y, z] = 0.018518518518518517
-                    d14[x, y, z] = 0.018518518518518517
-                    d15[x, y, z] = 0.018518518518518517
-                    d16[x, y, z] = 0.018518518518518517
-                    d17[x, y, z] = 0.018518518518518517
-                    d18[x, y, z] = 0.018518518518518517
-                    d19[x, y, z] = 0.004629629629629629
-                    d20[x, y, z] = 0.004629629629629629
-                    d21[x, y, z] = 0.004629629629629629
-                    d22[x, y, z] = 0.004629629629629629
-                    d23[x, y, z] = 0.004629629629629629
-                    d24[x, y, z] = 0.004629629629629629
-                    d25[x, y, z] = 0.004629629629629629
-                    d26[x, y, z] = 0.004629629629629629
-                    if store:
-                        rho_out[x, y, z] = 1.0
-                        ux_out[x, y, z] = 0.0
-                        uy_out[x, y, z] = 0.0
-                        uz_out[x, y, z] = 0.0
-                    continue
                 rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18 + f19 + f20 + f21 + f22 + f23 + f24 + f25 + f26
                 jx = (f1 + f7 + f9 + f11 + f13 + f19 + f21 + f23 + f25) - (f2 + f8 + f10 + f12 + f14 + f20 + f22 + f24 + f26)
                 jy = (f3 + f7 + f14 + f15 + f17 + f19 + f21 + f24 + f26) - (f4 + f8 + f13 + f16 + f18 + f20 + f22 + f23 + f25)
@@ -620,21 +1638,12 @@ def stream_collide_d3q27(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, 
                 Fx = gx
                 Fy = gy
                 Fz = gz
-                if use_field:
-                    Fx += fscale * force[x, y, z, 0]
-                    Fy += fscale * force[x, y, z, 1]
-                    Fz += fscale * force[x, y, z, 2]
                 inv_rho = 1.0 / rho
                 ux = (jx + 0.5 * Fx) * inv_rho
                 uy = (jy + 0.5 * Fy) * inv_rho
                 uz = (jz + 0.5 * Fz) * inv_rho
                 usq = ux * ux + uy * uy + uz * uz
                 uF = ux * Fx + uy * Fy + uz * Fz
-                if store:
-                    rho_out[x, y, z] = rho
-                    ux_out[x, y, z] = ux
-                    uy_out[x, y, z] = uy
-                    uz_out[x, y, z] = uz
                 base = 1.0 - 1.5 * usq
                 d0[x, y, z] = f0 - omega_p * (f0 - 0.2962962962962963 * rho * base) - sfp * 0.2962962962962963 * 3.0 * uF
                 cu = ux
@@ -759,40 +1768,6 @@ def stream_collide_d3q27(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, 
                 f24 = s24[xp, ym, zp]
                 f25 = s25[xm, yp, zp]
                 f26 = s26[xp, ym, zm]
-                if use_solid and solid[x, y, z]:
-                    d0[x, y, z] = 0.2962962962962963
-                    d1[x, y, z] = 0.07407407407407407
-                    d2[x, y, z] = 0.07407407407407407
-                    d3[x, y, z] = 0.07407407407407407
-                    d4[x, y, z] = 0.07407407407407407
-                    d5[x, y, z] = 0.07407407407407407
-                    d6[x, y, z] = 0.07407407407407407
-                    d7[x, y, z] = 0.018518518518518517
-                    d8[x, y, z] = 0.018518518518518517
-                    d9[x, y, z] = 0.018518518518518517
-                    d10[x, y, z] = 0.018518518518518517
-                    d11[x, y, z] = 0.018518518518518517
-                    d12[x, y, z] = 0.018518518518518517
-                    d13[x, y, z] = 0.018518518518518517
-                    d14[x, y, z] = 0.018518518518518517
-                    d15[x, y, z] = 0.018518518518518517
-                    d16[x, y, z] = 0.018518518518518517
-                    d17[x, y, z] = 0.018518518518518517
-                    d18[x, y, z] = 0.018518518518518517
-                    d19[x, y, z] = 0.004629629629629629
-                    d20[x, y, z] = 0.004629629629629629
-                    d21[x, y, z] = 0.004629629629629629
-                    d22[x, y, z] = 0.004629629629629629
-                    d23[x, y, z] = 0.004629629629629629
-                    d24[x, y, z] = 0.004629629629629629
-                    d25[x, y, z] = 0.004629629629629629
-                    d26[x, y, z] = 0.004629629629629629
-                    if store:
-                        rho_out[x, y, z] = 1.0
-                        ux_out[x, y, z] = 0.0
-                        uy_out[x, y, z] = 0.0
-                        uz_out[x, y, z] = 0.0
-                    continue
                 rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18 + f19 + f20 + f21 + f22 + f23 + f24 + f25 + f26
                 jx = (f1 + f7 + f9 + f11 + f13 + f19 + f21 + f23 + f25) - (f2 + f8 + f10 + f12 + f14 + f20 + f22 + f24 + f26)
                 jy = (f3 + f7 + f14 + f15 + f17 + f19 + f21 + f24 + f26) - (f4 + f8 + f13 + f16 + f18 + f20 + f22 + f23 + f25)
@@ -800,21 +1775,314 @@ def stream_collide_d3q27(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, 
                 Fx = gx
                 Fy = gy
                 Fz = gz
-                if use_field:
-                    Fx += fscale * force[x, y, z, 0]
-                    Fy += fscale * force[x, y, z, 1]
-                    Fz += fscale * force[x, y, z, 2]
                 inv_rho = 1.0 / rho
                 ux = (jx + 0.5 * Fx) * inv_rho
                 uy = (jy + 0.5 * Fy) * inv_rho
                 uz = (jz + 0.5 * Fz) * inv_rho
                 usq = ux * ux + uy * uy + uz * uz
                 uF = ux * Fx + uy * Fy + uz * Fz
-                if store:
-                    rho_out[x, y, z] = rho
-                    ux_out[x, y, z] = ux
-                    uy_out[x, y, z] = uy
-                    uz_out[x, y, z] = uz
+                base = 1.0 - 1.5 * usq
+                d0[x, y, z] = f0 - omega_p * (f0 - 0.2962962962962963 * rho * base) - sfp * 0.2962962962962963 * 3.0 * uF
+                cu = ux
+                cF = Fx
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d1[x, y, z] = f1 - dp - dm
+                d2[x, y, z] = f2 - dp + dm
+                cu = uy
+                cF = Fy
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d3[x, y, z] = f3 - dp - dm
+                d4[x, y, z] = f4 - dp + dm
+                cu = uz
+                cF = Fz
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d5[x, y, z] = f5 - dp - dm
+                d6[x, y, z] = f6 - dp + dm
+                cu = ux + uy
+                cF = Fx + Fy
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d7[x, y, z] = f7 - dp - dm
+                d8[x, y, z] = f8 - dp + dm
+                cu = ux + uz
+                cF = Fx + Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f9 + f10) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f9 - f10) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d9[x, y, z] = f9 - dp - dm
+                d10[x, y, z] = f10 - dp + dm
+                cu = ux - uz
+                cF = Fx - Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f11 + f12) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f11 - f12) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d11[x, y, z] = f11 - dp - dm
+                d12[x, y, z] = f12 - dp + dm
+                cu = ux - uy
+                cF = Fx - Fy
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f13 + f14) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f13 - f14) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d13[x, y, z] = f13 - dp - dm
+                d14[x, y, z] = f14 - dp + dm
+                cu = uy + uz
+                cF = Fy + Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f15 + f16) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f15 - f16) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d15[x, y, z] = f15 - dp - dm
+                d16[x, y, z] = f16 - dp + dm
+                cu = uy - uz
+                cF = Fy - Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f17 + f18) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f17 - f18) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d17[x, y, z] = f17 - dp - dm
+                d18[x, y, z] = f18 - dp + dm
+                cu = ux + uy + uz
+                cF = Fx + Fy + Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f19 + f20) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f19 - f20) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d19[x, y, z] = f19 - dp - dm
+                d20[x, y, z] = f20 - dp + dm
+                cu = ux + uy - uz
+                cF = Fx + Fy - Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f21 + f22) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f21 - f22) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d21[x, y, z] = f21 - dp - dm
+                d22[x, y, z] = f22 - dp + dm
+                cu = ux - uy + uz
+                cF = Fx - Fy + Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f23 + f24) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f23 - f24) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d23[x, y, z] = f23 - dp - dm
+                d24[x, y, z] = f24 - dp + dm
+                cu = ux - uy - uz
+                cF = Fx - Fy - Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f25 + f26) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f25 - f26) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d25[x, y, z] = f25 - dp - dm
+                d26[x, y, z] = f26 - dp + dm
+
+
+@numba.njit(**PARALLEL)
+def stream_collide_d3q27_store(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, s13, s14, s15, s16, s17, s18, s19, s20, s21, s22, s23, s24, s25, s26,
+        d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11, d12, d13, d14, d15, d16, d17, d18, d19, d20, d21, d22, d23, d24, d25, d26,
+        force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale):  # pragma: no cover
+    """Fused pull-stream + TRT/BGK + Guo collision, D3Q27, storing rho and u.
+
+    ``s*`` hold post-collision populations of the previous step, one array
+    per direction (separate arguments so the compiler sees no aliasing);
+    ``d*`` receive the new post-collision populations. Periodic wrap on
+    every axis; walls act through ghost values written into ``s*`` by
+    ``_kernels.apply_links`` beforehand. See :mod:`fluid.collision`.
+    """
+    nx, ny, nz = s0.shape
+    sfp = 1.0 - 0.5 * omega_p
+    sfm = 1.0 - 0.5 * omega_m
+    for x in numba.prange(nx):
+        xm = x - 1 if x > 0 else nx - 1
+        xp = x + 1 if x < nx - 1 else 0
+        for y in range(ny):
+            ym = y - 1 if y > 0 else ny - 1
+            yp = y + 1 if y < ny - 1 else 0
+            for z in range(1, nz - 1):
+                f0 = s0[x, y, z]
+                f1 = s1[xm, y, z]
+                f2 = s2[xp, y, z]
+                f3 = s3[x, ym, z]
+                f4 = s4[x, yp, z]
+                f5 = s5[x, y, z - 1]
+                f6 = s6[x, y, z + 1]
+                f7 = s7[xm, ym, z]
+                f8 = s8[xp, yp, z]
+                f9 = s9[xm, y, z - 1]
+                f10 = s10[xp, y, z + 1]
+                f11 = s11[xm, y, z + 1]
+                f12 = s12[xp, y, z - 1]
+                f13 = s13[xm, yp, z]
+                f14 = s14[xp, ym, z]
+                f15 = s15[x, ym, z - 1]
+                f16 = s16[x, yp, z + 1]
+                f17 = s17[x, ym, z + 1]
+                f18 = s18[x, yp, z - 1]
+                f19 = s19[xm, ym, z - 1]
+                f20 = s20[xp, yp, z + 1]
+                f21 = s21[xm, ym, z + 1]
+                f22 = s22[xp, yp, z - 1]
+                f23 = s23[xm, yp, z - 1]
+                f24 = s24[xp, ym, z + 1]
+                f25 = s25[xm, yp, z + 1]
+                f26 = s26[xp, ym, z - 1]
+                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18 + f19 + f20 + f21 + f22 + f23 + f24 + f25 + f26
+                jx = (f1 + f7 + f9 + f11 + f13 + f19 + f21 + f23 + f25) - (f2 + f8 + f10 + f12 + f14 + f20 + f22 + f24 + f26)
+                jy = (f3 + f7 + f14 + f15 + f17 + f19 + f21 + f24 + f26) - (f4 + f8 + f13 + f16 + f18 + f20 + f22 + f23 + f25)
+                jz = (f5 + f9 + f12 + f15 + f18 + f19 + f22 + f23 + f26) - (f6 + f10 + f11 + f16 + f17 + f20 + f21 + f24 + f25)
+                Fx = gx
+                Fy = gy
+                Fz = gz
+                inv_rho = 1.0 / rho
+                ux = (jx + 0.5 * Fx) * inv_rho
+                uy = (jy + 0.5 * Fy) * inv_rho
+                uz = (jz + 0.5 * Fz) * inv_rho
+                usq = ux * ux + uy * uy + uz * uz
+                uF = ux * Fx + uy * Fy + uz * Fz
+                rho_out[x, y, z] = rho
+                ux_out[x, y, z] = ux
+                uy_out[x, y, z] = uy
+                uz_out[x, y, z] = uz
+                base = 1.0 - 1.5 * usq
+                d0[x, y, z] = f0 - omega_p * (f0 - 0.2962962962962963 * rho * base) - sfp * 0.2962962962962963 * 3.0 * uF
+                cu = ux
+                cF = Fx
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d1[x, y, z] = f1 - dp - dm
+                d2[x, y, z] = f2 - dp + dm
+                cu = uy
+                cF = Fy
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d3[x, y, z] = f3 - dp - dm
+                d4[x, y, z] = f4 - dp + dm
+                cu = uz
+                cF = Fz
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d5[x, y, z] = f5 - dp - dm
+                d6[x, y, z] = f6 - dp + dm
+                cu = ux + uy
+                cF = Fx + Fy
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d7[x, y, z] = f7 - dp - dm
+                d8[x, y, z] = f8 - dp + dm
+                cu = ux + uz
+                cF = Fx + Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f9 + f10) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f9 - f10) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d9[x, y, z] = f9 - dp - dm
+                d10[x, y, z] = f10 - dp + dm
+                cu = ux - uz
+                cF = Fx - Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f11 + f12) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f11 - f12) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d11[x, y, z] = f11 - dp - dm
+                d12[x, y, z] = f12 - dp + dm
+                cu = ux - uy
+                cF = Fx - Fy
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f13 + f14) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f13 - f14) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d13[x, y, z] = f13 - dp - dm
+                d14[x, y, z] = f14 - dp + dm
+                cu = uy + uz
+                cF = Fy + Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f15 + f16) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f15 - f16) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d15[x, y, z] = f15 - dp - dm
+                d16[x, y, z] = f16 - dp + dm
+                cu = uy - uz
+                cF = Fy - Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f17 + f18) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f17 - f18) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d17[x, y, z] = f17 - dp - dm
+                d18[x, y, z] = f18 - dp + dm
+                cu = ux + uy + uz
+                cF = Fx + Fy + Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f19 + f20) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f19 - f20) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d19[x, y, z] = f19 - dp - dm
+                d20[x, y, z] = f20 - dp + dm
+                cu = ux + uy - uz
+                cF = Fx + Fy - Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f21 + f22) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f21 - f22) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d21[x, y, z] = f21 - dp - dm
+                d22[x, y, z] = f22 - dp + dm
+                cu = ux - uy + uz
+                cF = Fx - Fy + Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f23 + f24) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f23 - f24) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d23[x, y, z] = f23 - dp - dm
+                d24[x, y, z] = f24 - dp + dm
+                cu = ux - uy - uz
+                cF = Fx - Fy - Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f25 + f26) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f25 - f26) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d25[x, y, z] = f25 - dp - dm
+                d26[x, y, z] = f26 - dp + dm
+            for e in range(min(2, nz)):
+                z = 0 if e == 0 else nz - 1
+                zm = z - 1 if z > 0 else nz - 1
+                zp = z + 1 if z < nz - 1 else 0
+                f0 = s0[x, y, z]
+                f1 = s1[xm, y, z]
+                f2 = s2[xp, y, z]
+                f3 = s3[x, ym, z]
+                f4 = s4[x, yp, z]
+                f5 = s5[x, y, zm]
+                f6 = s6[x, y, zp]
+                f7 = s7[xm, ym, z]
+                f8 = s8[xp, yp, z]
+                f9 = s9[xm, y, zm]
+                f10 = s10[xp, y, zp]
+                f11 = s11[xm, y, zp]
+                f12 = s12[xp, y, zm]
+                f13 = s13[xm, yp, z]
+                f14 = s14[xp, ym, z]
+                f15 = s15[x, ym, zm]
+                f16 = s16[x, yp, zp]
+                f17 = s17[x, ym, zp]
+                f18 = s18[x, yp, zm]
+                f19 = s19[xm, ym, zm]
+                f20 = s20[xp, yp, zp]
+                f21 = s21[xm, ym, zp]
+                f22 = s22[xp, yp, zm]
+                f23 = s23[xm, yp, zm]
+                f24 = s24[xp, ym, zp]
+                f25 = s25[xm, yp, zp]
+                f26 = s26[xp, ym, zm]
+                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18 + f19 + f20 + f21 + f22 + f23 + f24 + f25 + f26
+                jx = (f1 + f7 + f9 + f11 + f13 + f19 + f21 + f23 + f25) - (f2 + f8 + f10 + f12 + f14 + f20 + f22 + f24 + f26)
+                jy = (f3 + f7 + f14 + f15 + f17 + f19 + f21 + f24 + f26) - (f4 + f8 + f13 + f16 + f18 + f20 + f22 + f23 + f25)
+                jz = (f5 + f9 + f12 + f15 + f18 + f19 + f22 + f23 + f26) - (f6 + f10 + f11 + f16 + f17 + f20 + f21 + f24 + f25)
+                Fx = gx
+                Fy = gy
+                Fz = gz
+                inv_rho = 1.0 / rho
+                ux = (jx + 0.5 * Fx) * inv_rho
+                uy = (jy + 0.5 * Fy) * inv_rho
+                uz = (jz + 0.5 * Fz) * inv_rho
+                usq = ux * ux + uy * uy + uz * uz
+                uF = ux * Fx + uy * Fy + uz * Fz
+                rho_out[x, y, z] = rho
+                ux_out[x, y, z] = ux
+                uy_out[x, y, z] = uy
+                uz_out[x, y, z] = uz
                 base = 1.0 - 1.5 * usq
                 d0[x, y, z] = f0 - omega_p * (f0 - 0.2962962962962963 * rho * base) - sfp * 0.2962962962962963 * 3.0 * uF
                 cu = ux
@@ -911,14 +2179,16 @@ def stream_collide_d3q27(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, 
 
 
 @numba.njit(**HOT)
-def run_d3q27(fa, fb, n_steps, solid, force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m,
-        gx, gy, gz, fscale, use_solid, use_field, links, link_buf, cw):  # pragma: no cover
+def run_d3q27(fa, fb, n_steps, solid_cells, force, rho_out, ux_out, uy_out, uz_out, omega_p,
+        omega_m, gx, gy, gz, fscale, links, link_buf, cw):  # pragma: no cover
     """Take ``n_steps`` D3Q27 steps, alternating ``fa -> fb -> fa``.
 
     ``fa`` (q, *shape) holds the current post-collision populations; after an
-    odd number of steps the result is in ``fb``. Macroscopic fields are
-    stored on the last step only. ``links`` is the tuple of link arrays of
-    :func:`fluid._kernels.apply_links`; ``cw`` = (c, w) of the stencil.
+    odd number of steps the result is in ``fb``. Each step: boundary links
+    (``_kernels.apply_links``), the fused kernel, then the solid cells are reset
+    to rest (``_kernels.reset_solid``; the kernel has no branch for them, and
+    their inputs are finite ghost or rest values). ``rho_out`` and ``u*_out``
+    are written on the last step only (solid cells there: reset by the caller).
     """
     n_cells = fa[0].size
     fa2 = fa.reshape((27, n_cells))
@@ -927,13 +2197,660 @@ def run_d3q27(fa, fb, n_steps, solid, force, rho_out, ux_out, uy_out, uz_out, om
         store = s == n_steps - 1
         if s % 2 == 0:
             apply_links(fa2, links, link_buf, cw[0], cw[1])
-            stream_collide_d3q27(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18], fa[19], fa[20], fa[21], fa[22], fa[23], fa[24], fa[25], fa[26],
-                fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18], fb[19], fb[20], fb[21], fb[22], fb[23], fb[24], fb[25], fb[26],
-                solid, force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale,
-                use_solid, use_field, store)
+            if not store:
+                stream_collide_d3q27(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18], fa[19], fa[20], fa[21], fa[22], fa[23], fa[24], fa[25], fa[26],
+                    fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18], fb[19], fb[20], fb[21], fb[22], fb[23], fb[24], fb[25], fb[26],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            if store:
+                stream_collide_d3q27_store(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18], fa[19], fa[20], fa[21], fa[22], fa[23], fa[24], fa[25], fa[26],
+                    fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18], fb[19], fb[20], fb[21], fb[22], fb[23], fb[24], fb[25], fb[26],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            reset_solid(fb2, solid_cells, cw[1])
         else:
             apply_links(fb2, links, link_buf, cw[0], cw[1])
-            stream_collide_d3q27(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18], fb[19], fb[20], fb[21], fb[22], fb[23], fb[24], fb[25], fb[26],
-                fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18], fa[19], fa[20], fa[21], fa[22], fa[23], fa[24], fa[25], fa[26],
-                solid, force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale,
-                use_solid, use_field, store)
+            if not store:
+                stream_collide_d3q27(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18], fb[19], fb[20], fb[21], fb[22], fb[23], fb[24], fb[25], fb[26],
+                    fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18], fa[19], fa[20], fa[21], fa[22], fa[23], fa[24], fa[25], fa[26],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            if store:
+                stream_collide_d3q27_store(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18], fb[19], fb[20], fb[21], fb[22], fb[23], fb[24], fb[25], fb[26],
+                    fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18], fa[19], fa[20], fa[21], fa[22], fa[23], fa[24], fa[25], fa[26],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            reset_solid(fa2, solid_cells, cw[1])
+
+
+@numba.njit(**PARALLEL)
+def stream_collide_d3q27_force(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, s13, s14, s15, s16, s17, s18, s19, s20, s21, s22, s23, s24, s25, s26,
+        d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11, d12, d13, d14, d15, d16, d17, d18, d19, d20, d21, d22, d23, d24, d25, d26,
+        force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale):  # pragma: no cover
+    """Fused pull-stream + TRT/BGK + Guo collision, D3Q27, per-cell force.
+
+    ``s*`` hold post-collision populations of the previous step, one array
+    per direction (separate arguments so the compiler sees no aliasing);
+    ``d*`` receive the new post-collision populations. Periodic wrap on
+    every axis; walls act through ghost values written into ``s*`` by
+    ``_kernels.apply_links`` beforehand. See :mod:`fluid.collision`.
+    """
+    nx, ny, nz = s0.shape
+    sfp = 1.0 - 0.5 * omega_p
+    sfm = 1.0 - 0.5 * omega_m
+    for x in numba.prange(nx):
+        xm = x - 1 if x > 0 else nx - 1
+        xp = x + 1 if x < nx - 1 else 0
+        for y in range(ny):
+            ym = y - 1 if y > 0 else ny - 1
+            yp = y + 1 if y < ny - 1 else 0
+            for z in range(1, nz - 1):
+                f0 = s0[x, y, z]
+                f1 = s1[xm, y, z]
+                f2 = s2[xp, y, z]
+                f3 = s3[x, ym, z]
+                f4 = s4[x, yp, z]
+                f5 = s5[x, y, z - 1]
+                f6 = s6[x, y, z + 1]
+                f7 = s7[xm, ym, z]
+                f8 = s8[xp, yp, z]
+                f9 = s9[xm, y, z - 1]
+                f10 = s10[xp, y, z + 1]
+                f11 = s11[xm, y, z + 1]
+                f12 = s12[xp, y, z - 1]
+                f13 = s13[xm, yp, z]
+                f14 = s14[xp, ym, z]
+                f15 = s15[x, ym, z - 1]
+                f16 = s16[x, yp, z + 1]
+                f17 = s17[x, ym, z + 1]
+                f18 = s18[x, yp, z - 1]
+                f19 = s19[xm, ym, z - 1]
+                f20 = s20[xp, yp, z + 1]
+                f21 = s21[xm, ym, z + 1]
+                f22 = s22[xp, yp, z - 1]
+                f23 = s23[xm, yp, z - 1]
+                f24 = s24[xp, ym, z + 1]
+                f25 = s25[xm, yp, z + 1]
+                f26 = s26[xp, ym, z - 1]
+                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18 + f19 + f20 + f21 + f22 + f23 + f24 + f25 + f26
+                jx = (f1 + f7 + f9 + f11 + f13 + f19 + f21 + f23 + f25) - (f2 + f8 + f10 + f12 + f14 + f20 + f22 + f24 + f26)
+                jy = (f3 + f7 + f14 + f15 + f17 + f19 + f21 + f24 + f26) - (f4 + f8 + f13 + f16 + f18 + f20 + f22 + f23 + f25)
+                jz = (f5 + f9 + f12 + f15 + f18 + f19 + f22 + f23 + f26) - (f6 + f10 + f11 + f16 + f17 + f20 + f21 + f24 + f25)
+                Fx = gx + fscale * force[x, y, z, 0]
+                Fy = gy + fscale * force[x, y, z, 1]
+                Fz = gz + fscale * force[x, y, z, 2]
+                inv_rho = 1.0 / rho
+                ux = (jx + 0.5 * Fx) * inv_rho
+                uy = (jy + 0.5 * Fy) * inv_rho
+                uz = (jz + 0.5 * Fz) * inv_rho
+                usq = ux * ux + uy * uy + uz * uz
+                uF = ux * Fx + uy * Fy + uz * Fz
+                base = 1.0 - 1.5 * usq
+                d0[x, y, z] = f0 - omega_p * (f0 - 0.2962962962962963 * rho * base) - sfp * 0.2962962962962963 * 3.0 * uF
+                cu = ux
+                cF = Fx
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d1[x, y, z] = f1 - dp - dm
+                d2[x, y, z] = f2 - dp + dm
+                cu = uy
+                cF = Fy
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d3[x, y, z] = f3 - dp - dm
+                d4[x, y, z] = f4 - dp + dm
+                cu = uz
+                cF = Fz
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d5[x, y, z] = f5 - dp - dm
+                d6[x, y, z] = f6 - dp + dm
+                cu = ux + uy
+                cF = Fx + Fy
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d7[x, y, z] = f7 - dp - dm
+                d8[x, y, z] = f8 - dp + dm
+                cu = ux + uz
+                cF = Fx + Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f9 + f10) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f9 - f10) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d9[x, y, z] = f9 - dp - dm
+                d10[x, y, z] = f10 - dp + dm
+                cu = ux - uz
+                cF = Fx - Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f11 + f12) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f11 - f12) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d11[x, y, z] = f11 - dp - dm
+                d12[x, y, z] = f12 - dp + dm
+                cu = ux - uy
+                cF = Fx - Fy
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f13 + f14) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f13 - f14) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d13[x, y, z] = f13 - dp - dm
+                d14[x, y, z] = f14 - dp + dm
+                cu = uy + uz
+                cF = Fy + Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f15 + f16) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f15 - f16) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d15[x, y, z] = f15 - dp - dm
+                d16[x, y, z] = f16 - dp + dm
+                cu = uy - uz
+                cF = Fy - Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f17 + f18) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f17 - f18) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d17[x, y, z] = f17 - dp - dm
+                d18[x, y, z] = f18 - dp + dm
+                cu = ux + uy + uz
+                cF = Fx + Fy + Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f19 + f20) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f19 - f20) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d19[x, y, z] = f19 - dp - dm
+                d20[x, y, z] = f20 - dp + dm
+                cu = ux + uy - uz
+                cF = Fx + Fy - Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f21 + f22) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f21 - f22) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d21[x, y, z] = f21 - dp - dm
+                d22[x, y, z] = f22 - dp + dm
+                cu = ux - uy + uz
+                cF = Fx - Fy + Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f23 + f24) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f23 - f24) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d23[x, y, z] = f23 - dp - dm
+                d24[x, y, z] = f24 - dp + dm
+                cu = ux - uy - uz
+                cF = Fx - Fy - Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f25 + f26) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f25 - f26) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d25[x, y, z] = f25 - dp - dm
+                d26[x, y, z] = f26 - dp + dm
+            for e in range(min(2, nz)):
+                z = 0 if e == 0 else nz - 1
+                zm = z - 1 if z > 0 else nz - 1
+                zp = z + 1 if z < nz - 1 else 0
+                f0 = s0[x, y, z]
+                f1 = s1[xm, y, z]
+                f2 = s2[xp, y, z]
+                f3 = s3[x, ym, z]
+                f4 = s4[x, yp, z]
+                f5 = s5[x, y, zm]
+                f6 = s6[x, y, zp]
+                f7 = s7[xm, ym, z]
+                f8 = s8[xp, yp, z]
+                f9 = s9[xm, y, zm]
+                f10 = s10[xp, y, zp]
+                f11 = s11[xm, y, zp]
+                f12 = s12[xp, y, zm]
+                f13 = s13[xm, yp, z]
+                f14 = s14[xp, ym, z]
+                f15 = s15[x, ym, zm]
+                f16 = s16[x, yp, zp]
+                f17 = s17[x, ym, zp]
+                f18 = s18[x, yp, zm]
+                f19 = s19[xm, ym, zm]
+                f20 = s20[xp, yp, zp]
+                f21 = s21[xm, ym, zp]
+                f22 = s22[xp, yp, zm]
+                f23 = s23[xm, yp, zm]
+                f24 = s24[xp, ym, zp]
+                f25 = s25[xm, yp, zp]
+                f26 = s26[xp, ym, zm]
+                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18 + f19 + f20 + f21 + f22 + f23 + f24 + f25 + f26
+                jx = (f1 + f7 + f9 + f11 + f13 + f19 + f21 + f23 + f25) - (f2 + f8 + f10 + f12 + f14 + f20 + f22 + f24 + f26)
+                jy = (f3 + f7 + f14 + f15 + f17 + f19 + f21 + f24 + f26) - (f4 + f8 + f13 + f16 + f18 + f20 + f22 + f23 + f25)
+                jz = (f5 + f9 + f12 + f15 + f18 + f19 + f22 + f23 + f26) - (f6 + f10 + f11 + f16 + f17 + f20 + f21 + f24 + f25)
+                Fx = gx + fscale * force[x, y, z, 0]
+                Fy = gy + fscale * force[x, y, z, 1]
+                Fz = gz + fscale * force[x, y, z, 2]
+                inv_rho = 1.0 / rho
+                ux = (jx + 0.5 * Fx) * inv_rho
+                uy = (jy + 0.5 * Fy) * inv_rho
+                uz = (jz + 0.5 * Fz) * inv_rho
+                usq = ux * ux + uy * uy + uz * uz
+                uF = ux * Fx + uy * Fy + uz * Fz
+                base = 1.0 - 1.5 * usq
+                d0[x, y, z] = f0 - omega_p * (f0 - 0.2962962962962963 * rho * base) - sfp * 0.2962962962962963 * 3.0 * uF
+                cu = ux
+                cF = Fx
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d1[x, y, z] = f1 - dp - dm
+                d2[x, y, z] = f2 - dp + dm
+                cu = uy
+                cF = Fy
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d3[x, y, z] = f3 - dp - dm
+                d4[x, y, z] = f4 - dp + dm
+                cu = uz
+                cF = Fz
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d5[x, y, z] = f5 - dp - dm
+                d6[x, y, z] = f6 - dp + dm
+                cu = ux + uy
+                cF = Fx + Fy
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d7[x, y, z] = f7 - dp - dm
+                d8[x, y, z] = f8 - dp + dm
+                cu = ux + uz
+                cF = Fx + Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f9 + f10) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f9 - f10) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d9[x, y, z] = f9 - dp - dm
+                d10[x, y, z] = f10 - dp + dm
+                cu = ux - uz
+                cF = Fx - Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f11 + f12) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f11 - f12) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d11[x, y, z] = f11 - dp - dm
+                d12[x, y, z] = f12 - dp + dm
+                cu = ux - uy
+                cF = Fx - Fy
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f13 + f14) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f13 - f14) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d13[x, y, z] = f13 - dp - dm
+                d14[x, y, z] = f14 - dp + dm
+                cu = uy + uz
+                cF = Fy + Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f15 + f16) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f15 - f16) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d15[x, y, z] = f15 - dp - dm
+                d16[x, y, z] = f16 - dp + dm
+                cu = uy - uz
+                cF = Fy - Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f17 + f18) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f17 - f18) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d17[x, y, z] = f17 - dp - dm
+                d18[x, y, z] = f18 - dp + dm
+                cu = ux + uy + uz
+                cF = Fx + Fy + Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f19 + f20) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f19 - f20) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d19[x, y, z] = f19 - dp - dm
+                d20[x, y, z] = f20 - dp + dm
+                cu = ux + uy - uz
+                cF = Fx + Fy - Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f21 + f22) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f21 - f22) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d21[x, y, z] = f21 - dp - dm
+                d22[x, y, z] = f22 - dp + dm
+                cu = ux - uy + uz
+                cF = Fx - Fy + Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f23 + f24) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f23 - f24) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d23[x, y, z] = f23 - dp - dm
+                d24[x, y, z] = f24 - dp + dm
+                cu = ux - uy - uz
+                cF = Fx - Fy - Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f25 + f26) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f25 - f26) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d25[x, y, z] = f25 - dp - dm
+                d26[x, y, z] = f26 - dp + dm
+
+
+@numba.njit(**PARALLEL)
+def stream_collide_d3q27_force_store(s0, s1, s2, s3, s4, s5, s6, s7, s8, s9, s10, s11, s12, s13, s14, s15, s16, s17, s18, s19, s20, s21, s22, s23, s24, s25, s26,
+        d0, d1, d2, d3, d4, d5, d6, d7, d8, d9, d10, d11, d12, d13, d14, d15, d16, d17, d18, d19, d20, d21, d22, d23, d24, d25, d26,
+        force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale):  # pragma: no cover
+    """Fused pull-stream + TRT/BGK + Guo collision, D3Q27, per-cell force, storing rho and u.
+
+    ``s*`` hold post-collision populations of the previous step, one array
+    per direction (separate arguments so the compiler sees no aliasing);
+    ``d*`` receive the new post-collision populations. Periodic wrap on
+    every axis; walls act through ghost values written into ``s*`` by
+    ``_kernels.apply_links`` beforehand. See :mod:`fluid.collision`.
+    """
+    nx, ny, nz = s0.shape
+    sfp = 1.0 - 0.5 * omega_p
+    sfm = 1.0 - 0.5 * omega_m
+    for x in numba.prange(nx):
+        xm = x - 1 if x > 0 else nx - 1
+        xp = x + 1 if x < nx - 1 else 0
+        for y in range(ny):
+            ym = y - 1 if y > 0 else ny - 1
+            yp = y + 1 if y < ny - 1 else 0
+            for z in range(1, nz - 1):
+                f0 = s0[x, y, z]
+                f1 = s1[xm, y, z]
+                f2 = s2[xp, y, z]
+                f3 = s3[x, ym, z]
+                f4 = s4[x, yp, z]
+                f5 = s5[x, y, z - 1]
+                f6 = s6[x, y, z + 1]
+                f7 = s7[xm, ym, z]
+                f8 = s8[xp, yp, z]
+                f9 = s9[xm, y, z - 1]
+                f10 = s10[xp, y, z + 1]
+                f11 = s11[xm, y, z + 1]
+                f12 = s12[xp, y, z - 1]
+                f13 = s13[xm, yp, z]
+                f14 = s14[xp, ym, z]
+                f15 = s15[x, ym, z - 1]
+                f16 = s16[x, yp, z + 1]
+                f17 = s17[x, ym, z + 1]
+                f18 = s18[x, yp, z - 1]
+                f19 = s19[xm, ym, z - 1]
+                f20 = s20[xp, yp, z + 1]
+                f21 = s21[xm, ym, z + 1]
+                f22 = s22[xp, yp, z - 1]
+                f23 = s23[xm, yp, z - 1]
+                f24 = s24[xp, ym, z + 1]
+                f25 = s25[xm, yp, z + 1]
+                f26 = s26[xp, ym, z - 1]
+                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18 + f19 + f20 + f21 + f22 + f23 + f24 + f25 + f26
+                jx = (f1 + f7 + f9 + f11 + f13 + f19 + f21 + f23 + f25) - (f2 + f8 + f10 + f12 + f14 + f20 + f22 + f24 + f26)
+                jy = (f3 + f7 + f14 + f15 + f17 + f19 + f21 + f24 + f26) - (f4 + f8 + f13 + f16 + f18 + f20 + f22 + f23 + f25)
+                jz = (f5 + f9 + f12 + f15 + f18 + f19 + f22 + f23 + f26) - (f6 + f10 + f11 + f16 + f17 + f20 + f21 + f24 + f25)
+                Fx = gx + fscale * force[x, y, z, 0]
+                Fy = gy + fscale * force[x, y, z, 1]
+                Fz = gz + fscale * force[x, y, z, 2]
+                inv_rho = 1.0 / rho
+                ux = (jx + 0.5 * Fx) * inv_rho
+                uy = (jy + 0.5 * Fy) * inv_rho
+                uz = (jz + 0.5 * Fz) * inv_rho
+                usq = ux * ux + uy * uy + uz * uz
+                uF = ux * Fx + uy * Fy + uz * Fz
+                rho_out[x, y, z] = rho
+                ux_out[x, y, z] = ux
+                uy_out[x, y, z] = uy
+                uz_out[x, y, z] = uz
+                base = 1.0 - 1.5 * usq
+                d0[x, y, z] = f0 - omega_p * (f0 - 0.2962962962962963 * rho * base) - sfp * 0.2962962962962963 * 3.0 * uF
+                cu = ux
+                cF = Fx
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d1[x, y, z] = f1 - dp - dm
+                d2[x, y, z] = f2 - dp + dm
+                cu = uy
+                cF = Fy
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d3[x, y, z] = f3 - dp - dm
+                d4[x, y, z] = f4 - dp + dm
+                cu = uz
+                cF = Fz
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d5[x, y, z] = f5 - dp - dm
+                d6[x, y, z] = f6 - dp + dm
+                cu = ux + uy
+                cF = Fx + Fy
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d7[x, y, z] = f7 - dp - dm
+                d8[x, y, z] = f8 - dp + dm
+                cu = ux + uz
+                cF = Fx + Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f9 + f10) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f9 - f10) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d9[x, y, z] = f9 - dp - dm
+                d10[x, y, z] = f10 - dp + dm
+                cu = ux - uz
+                cF = Fx - Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f11 + f12) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f11 - f12) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d11[x, y, z] = f11 - dp - dm
+                d12[x, y, z] = f12 - dp + dm
+                cu = ux - uy
+                cF = Fx - Fy
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f13 + f14) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f13 - f14) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d13[x, y, z] = f13 - dp - dm
+                d14[x, y, z] = f14 - dp + dm
+                cu = uy + uz
+                cF = Fy + Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f15 + f16) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f15 - f16) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d15[x, y, z] = f15 - dp - dm
+                d16[x, y, z] = f16 - dp + dm
+                cu = uy - uz
+                cF = Fy - Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f17 + f18) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f17 - f18) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d17[x, y, z] = f17 - dp - dm
+                d18[x, y, z] = f18 - dp + dm
+                cu = ux + uy + uz
+                cF = Fx + Fy + Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f19 + f20) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f19 - f20) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d19[x, y, z] = f19 - dp - dm
+                d20[x, y, z] = f20 - dp + dm
+                cu = ux + uy - uz
+                cF = Fx + Fy - Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f21 + f22) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f21 - f22) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d21[x, y, z] = f21 - dp - dm
+                d22[x, y, z] = f22 - dp + dm
+                cu = ux - uy + uz
+                cF = Fx - Fy + Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f23 + f24) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f23 - f24) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d23[x, y, z] = f23 - dp - dm
+                d24[x, y, z] = f24 - dp + dm
+                cu = ux - uy - uz
+                cF = Fx - Fy - Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f25 + f26) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f25 - f26) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d25[x, y, z] = f25 - dp - dm
+                d26[x, y, z] = f26 - dp + dm
+            for e in range(min(2, nz)):
+                z = 0 if e == 0 else nz - 1
+                zm = z - 1 if z > 0 else nz - 1
+                zp = z + 1 if z < nz - 1 else 0
+                f0 = s0[x, y, z]
+                f1 = s1[xm, y, z]
+                f2 = s2[xp, y, z]
+                f3 = s3[x, ym, z]
+                f4 = s4[x, yp, z]
+                f5 = s5[x, y, zm]
+                f6 = s6[x, y, zp]
+                f7 = s7[xm, ym, z]
+                f8 = s8[xp, yp, z]
+                f9 = s9[xm, y, zm]
+                f10 = s10[xp, y, zp]
+                f11 = s11[xm, y, zp]
+                f12 = s12[xp, y, zm]
+                f13 = s13[xm, yp, z]
+                f14 = s14[xp, ym, z]
+                f15 = s15[x, ym, zm]
+                f16 = s16[x, yp, zp]
+                f17 = s17[x, ym, zp]
+                f18 = s18[x, yp, zm]
+                f19 = s19[xm, ym, zm]
+                f20 = s20[xp, yp, zp]
+                f21 = s21[xm, ym, zp]
+                f22 = s22[xp, yp, zm]
+                f23 = s23[xm, yp, zm]
+                f24 = s24[xp, ym, zp]
+                f25 = s25[xm, yp, zp]
+                f26 = s26[xp, ym, zm]
+                rho = f0 + f1 + f2 + f3 + f4 + f5 + f6 + f7 + f8 + f9 + f10 + f11 + f12 + f13 + f14 + f15 + f16 + f17 + f18 + f19 + f20 + f21 + f22 + f23 + f24 + f25 + f26
+                jx = (f1 + f7 + f9 + f11 + f13 + f19 + f21 + f23 + f25) - (f2 + f8 + f10 + f12 + f14 + f20 + f22 + f24 + f26)
+                jy = (f3 + f7 + f14 + f15 + f17 + f19 + f21 + f24 + f26) - (f4 + f8 + f13 + f16 + f18 + f20 + f22 + f23 + f25)
+                jz = (f5 + f9 + f12 + f15 + f18 + f19 + f22 + f23 + f26) - (f6 + f10 + f11 + f16 + f17 + f20 + f21 + f24 + f25)
+                Fx = gx + fscale * force[x, y, z, 0]
+                Fy = gy + fscale * force[x, y, z, 1]
+                Fz = gz + fscale * force[x, y, z, 2]
+                inv_rho = 1.0 / rho
+                ux = (jx + 0.5 * Fx) * inv_rho
+                uy = (jy + 0.5 * Fy) * inv_rho
+                uz = (jz + 0.5 * Fz) * inv_rho
+                usq = ux * ux + uy * uy + uz * uz
+                uF = ux * Fx + uy * Fy + uz * Fz
+                rho_out[x, y, z] = rho
+                ux_out[x, y, z] = ux
+                uy_out[x, y, z] = uy
+                uz_out[x, y, z] = uz
+                base = 1.0 - 1.5 * usq
+                d0[x, y, z] = f0 - omega_p * (f0 - 0.2962962962962963 * rho * base) - sfp * 0.2962962962962963 * 3.0 * uF
+                cu = ux
+                cF = Fx
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f1 + f2) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f1 - f2) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d1[x, y, z] = f1 - dp - dm
+                d2[x, y, z] = f2 - dp + dm
+                cu = uy
+                cF = Fy
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f3 + f4) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f3 - f4) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d3[x, y, z] = f3 - dp - dm
+                d4[x, y, z] = f4 - dp + dm
+                cu = uz
+                cF = Fz
+                wr = 0.07407407407407407 * rho
+                dp = omega_p * (0.5 * (f5 + f6) - wr * (base + 4.5 * cu * cu)) - sfp * 0.07407407407407407 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f5 - f6) - wr * 3.0 * cu) - sfm * 0.07407407407407407 * 3.0 * cF
+                d5[x, y, z] = f5 - dp - dm
+                d6[x, y, z] = f6 - dp + dm
+                cu = ux + uy
+                cF = Fx + Fy
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f7 + f8) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f7 - f8) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d7[x, y, z] = f7 - dp - dm
+                d8[x, y, z] = f8 - dp + dm
+                cu = ux + uz
+                cF = Fx + Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f9 + f10) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f9 - f10) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d9[x, y, z] = f9 - dp - dm
+                d10[x, y, z] = f10 - dp + dm
+                cu = ux - uz
+                cF = Fx - Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f11 + f12) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f11 - f12) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d11[x, y, z] = f11 - dp - dm
+                d12[x, y, z] = f12 - dp + dm
+                cu = ux - uy
+                cF = Fx - Fy
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f13 + f14) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f13 - f14) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d13[x, y, z] = f13 - dp - dm
+                d14[x, y, z] = f14 - dp + dm
+                cu = uy + uz
+                cF = Fy + Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f15 + f16) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f15 - f16) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d15[x, y, z] = f15 - dp - dm
+                d16[x, y, z] = f16 - dp + dm
+                cu = uy - uz
+                cF = Fy - Fz
+                wr = 0.018518518518518517 * rho
+                dp = omega_p * (0.5 * (f17 + f18) - wr * (base + 4.5 * cu * cu)) - sfp * 0.018518518518518517 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f17 - f18) - wr * 3.0 * cu) - sfm * 0.018518518518518517 * 3.0 * cF
+                d17[x, y, z] = f17 - dp - dm
+                d18[x, y, z] = f18 - dp + dm
+                cu = ux + uy + uz
+                cF = Fx + Fy + Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f19 + f20) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f19 - f20) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d19[x, y, z] = f19 - dp - dm
+                d20[x, y, z] = f20 - dp + dm
+                cu = ux + uy - uz
+                cF = Fx + Fy - Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f21 + f22) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f21 - f22) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d21[x, y, z] = f21 - dp - dm
+                d22[x, y, z] = f22 - dp + dm
+                cu = ux - uy + uz
+                cF = Fx - Fy + Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f23 + f24) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f23 - f24) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d23[x, y, z] = f23 - dp - dm
+                d24[x, y, z] = f24 - dp + dm
+                cu = ux - uy - uz
+                cF = Fx - Fy - Fz
+                wr = 0.004629629629629629 * rho
+                dp = omega_p * (0.5 * (f25 + f26) - wr * (base + 4.5 * cu * cu)) - sfp * 0.004629629629629629 * (9.0 * cu * cF - 3.0 * uF)
+                dm = omega_m * (0.5 * (f25 - f26) - wr * 3.0 * cu) - sfm * 0.004629629629629629 * 3.0 * cF
+                d25[x, y, z] = f25 - dp - dm
+                d26[x, y, z] = f26 - dp + dm
+
+
+@numba.njit(**HOT)
+def run_d3q27_force(fa, fb, n_steps, solid_cells, force, rho_out, ux_out, uy_out, uz_out, omega_p,
+        omega_m, gx, gy, gz, fscale, links, link_buf, cw):  # pragma: no cover
+    """Take ``n_steps`` D3Q27 steps with a per-cell force, alternating ``fa -> fb -> fa``.
+
+    ``fa`` (q, *shape) holds the current post-collision populations; after an
+    odd number of steps the result is in ``fb``. Each step: boundary links
+    (``_kernels.apply_links``), the fused kernel, then the solid cells are reset
+    to rest (``_kernels.reset_solid``; the kernel has no branch for them, and
+    their inputs are finite ghost or rest values). ``rho_out`` and ``u*_out``
+    are written on the last step only (solid cells there: reset by the caller).
+    """
+    n_cells = fa[0].size
+    fa2 = fa.reshape((27, n_cells))
+    fb2 = fb.reshape((27, n_cells))
+    for s in range(n_steps):
+        store = s == n_steps - 1
+        if s % 2 == 0:
+            apply_links(fa2, links, link_buf, cw[0], cw[1])
+            if not store:
+                stream_collide_d3q27_force(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18], fa[19], fa[20], fa[21], fa[22], fa[23], fa[24], fa[25], fa[26],
+                    fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18], fb[19], fb[20], fb[21], fb[22], fb[23], fb[24], fb[25], fb[26],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            if store:
+                stream_collide_d3q27_force_store(fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18], fa[19], fa[20], fa[21], fa[22], fa[23], fa[24], fa[25], fa[26],
+                    fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18], fb[19], fb[20], fb[21], fb[22], fb[23], fb[24], fb[25], fb[26],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            reset_solid(fb2, solid_cells, cw[1])
+        else:
+            apply_links(fb2, links, link_buf, cw[0], cw[1])
+            if not store:
+                stream_collide_d3q27_force(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18], fb[19], fb[20], fb[21], fb[22], fb[23], fb[24], fb[25], fb[26],
+                    fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18], fa[19], fa[20], fa[21], fa[22], fa[23], fa[24], fa[25], fa[26],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            if store:
+                stream_collide_d3q27_force_store(fb[0], fb[1], fb[2], fb[3], fb[4], fb[5], fb[6], fb[7], fb[8], fb[9], fb[10], fb[11], fb[12], fb[13], fb[14], fb[15], fb[16], fb[17], fb[18], fb[19], fb[20], fb[21], fb[22], fb[23], fb[24], fb[25], fb[26],
+                    fa[0], fa[1], fa[2], fa[3], fa[4], fa[5], fa[6], fa[7], fa[8], fa[9], fa[10], fa[11], fa[12], fa[13], fa[14], fa[15], fa[16], fa[17], fa[18], fa[19], fa[20], fa[21], fa[22], fa[23], fa[24], fa[25], fa[26],
+                    force, rho_out, ux_out, uy_out, uz_out, omega_p, omega_m, gx, gy, gz, fscale)
+            reset_solid(fa2, solid_cells, cw[1])

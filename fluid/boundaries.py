@@ -79,10 +79,22 @@ class VelocityInlet:
     velocity : (d,) [m/s] or callable
         A constant vector, or ``velocity(points) -> (n, d)`` evaluated at the link
         midpoints ``points`` (n, d) [m] on the face (e.g. a parabolic profile).
+    ramp_time : float [s]
+        The velocity is multiplied by ``sin^2(pi t / (2 ramp_time))`` for
+        ``t < ramp_time``: a smooth start excites far weaker sound waves than an
+        impulsive one (the velocity inlet and pressure outlet both reflect sound, and
+        at tau near 0.5 sound decays slowly). 0 starts impulsively.
     """
 
     velocity: Sequence[float] | Callable[[np.ndarray], np.ndarray]
+    ramp_time: float = 0.0
     priority = 3
+
+    def ramp(self, t: float) -> float:
+        """Ramp factor in [0, 1] at time ``t`` [s]."""
+        if self.ramp_time <= 0.0 or t >= self.ramp_time:
+            return 1.0
+        return math.sin(0.5 * math.pi * max(t, 0.0) / self.ramp_time) ** 2
 
 
 @dataclass(frozen=True)
@@ -111,7 +123,9 @@ def resolve_faces(boundaries, periodic, dim: int) -> tuple[tuple[bool, ...], dic
     ----------
     boundaries : mapping face -> condition, or sequence of (face, condition), or None
     periodic : sequence of d bool, or None
-        None makes every axis without a face condition periodic.
+        None: fully periodic when no boundaries are given; with boundaries, every
+        axis must then have face conditions (an error otherwise, so a forgotten
+        wall is not silently periodic).
 
     Returns
     -------
@@ -140,6 +154,12 @@ def resolve_faces(boundaries, periodic, dim: int) -> tuple[tuple[bool, ...], dic
         faces[f] = bc
     if periodic is None:
         periodic = tuple(not (2 * a in faces or 2 * a + 1 in faces) for a in range(dim))
+        if faces and any(periodic):
+            open_axes = [a for a in range(dim) if periodic[a]]
+            raise FluidInputError(
+                f"boundaries are given but axes {open_axes} have no face condition and "
+                "periodic=None; say what they are: pass periodic=(...) explicitly (True for "
+                "periodic, False for no-slip walls) or give conditions for their faces")
     else:
         periodic = tuple(bool(p) for p in periodic)
         if len(periodic) != dim:
@@ -210,6 +230,7 @@ def build_links(stencil: Stencil, shape: tuple[int, ...], solid: np.ndarray,
         return ok
 
     here = fluid_flat
+    inlet_speed: dict[int, float] = {}
     for i in range(1, stencil.q):
         ci = c[i]
         src = x - ci
@@ -260,8 +281,7 @@ def build_links(stencil: Stencil, shape: tuple[int, ...], solid: np.ndarray,
                 if not math.isfinite(speed):
                     raise FluidInputError(
                         f"VelocityInlet on face {FACE_NAMES[f]!r} gives a non-finite velocity")
-                units.check_mach(speed, f"inlet velocity on face {FACE_NAMES[f]!r}",
-                                 limit=mach_limit)
+                inlet_speed[f] = max(inlet_speed.get(f, 0.0), speed)
                 uw = np.zeros((n, 3))
                 uw[:, :d] = units.velocity_to_lattice(u_si)
                 add(sel, i, slots[sel], stencil.opposite[i], cells, KIND_VELOCITY, cells, group, uw)
@@ -285,6 +305,9 @@ def build_links(stencil: Stencil, shape: tuple[int, ...], solid: np.ndarray,
                 sdir = np.where(ok, mirror, stencil.opposite[i])
                 scell = np.where(ok, sflat, cells)
                 add(sel, i, slots[sel], sdir, scell, KIND_COPY, cells, group, np.zeros((n, 3)))
+    for f, speed in inlet_speed.items():
+        units.check_mach(speed, f"speed of the VelocityInlet on face {FACE_NAMES[f]!r}",
+                         limit=mach_limit)
     if parts["dirs"]:
         out = [np.ascontiguousarray(np.concatenate(parts[k]))
                for k in ("dirs", "slots", "sdirs", "scells", "kinds", "nbs", "groups")]

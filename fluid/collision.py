@@ -115,7 +115,8 @@ def _dot(c, names) -> str:
     return s[2:] if s.startswith("+ ") else "-" + s[2:]
 
 
-def _cell_body(st: Stencil, minus: dict, plus: dict, indent: str) -> list[str]:
+def _cell_body(st: Stencil, minus: dict, plus: dict, indent: str, field: bool,
+               store: bool) -> list[str]:
     d = st.d
     ax = _AXES[:d]
     here = ", ".join(ax)
@@ -124,34 +125,26 @@ def _cell_body(st: Stencil, minus: dict, plus: dict, indent: str) -> list[str]:
         idx = ", ".join(minus[a] if ci == 1 else plus[a] if ci == -1 else a
                         for a, ci in zip(ax, c, strict=True))
         out.append(f"f{i} = s{i}[{idx}]")
-    out.append(f"if use_solid and solid[{here}]:")
-    for i in range(st.q):
-        out.append(f"    d{i}[{here}] = {float(st.w[i])!r}")
-    out.append("    if store:")
-    out.append(f"        rho_out[{here}] = 1.0")
-    for a in range(d):
-        out.append(f"        u{_AXES[a]}_out[{here}] = 0.0")
-    out.append("    continue")
     out.append("rho = " + " + ".join(f"f{i}" for i in range(st.q)))
     for a in range(d):
         pos = [f"f{i}" for i in range(st.q) if st.c[i, a] == 1]
         neg = [f"f{i}" for i in range(st.q) if st.c[i, a] == -1]
         out.append(f"j{_AXES[a]} = ({' + '.join(pos)}) - ({' + '.join(neg)})")
     for a in range(d):
-        out.append(f"{_FVARS[a]} = g{_AXES[a]}")
-    out.append("if use_field:")
-    for a in range(d):
-        out.append(f"    {_FVARS[a]} += fscale * force[{here}, {a}]")
+        if field:
+            out.append(f"{_FVARS[a]} = g{_AXES[a]} + fscale * force[{here}, {a}]")
+        else:
+            out.append(f"{_FVARS[a]} = g{_AXES[a]}")
     out.append("inv_rho = 1.0 / rho")
     for a in range(d):
         out.append(f"{_UVARS[a]} = (j{_AXES[a]} + 0.5 * {_FVARS[a]}) * inv_rho")
     out.append("usq = " + " + ".join(f"{u} * {u}" for u in _UVARS[:d]))
     out.append("uF = " + " + ".join(f"{u} * {f}" for u, f in zip(_UVARS[:d], _FVARS[:d],
                                                                    strict=True)))
-    out.append("if store:")
-    out.append(f"    rho_out[{here}] = rho")
-    for a in range(d):
-        out.append(f"    u{_AXES[a]}_out[{here}] = {_UVARS[a]}")
+    if store:
+        out.append(f"rho_out[{here}] = rho")
+        for a in range(d):
+            out.append(f"u{_AXES[a]}_out[{here}] = {_UVARS[a]}")
     out.append("base = 1.0 - 1.5 * usq")
     w0 = float(st.w[0])
     out.append(f"d0[{here}] = f0 - omega_p * (f0 - {w0!r} * rho * base) "
@@ -172,24 +165,27 @@ def _cell_body(st: Stencil, minus: dict, plus: dict, indent: str) -> list[str]:
     return [indent + line for line in out]
 
 
-def _kernel_source(st: Stencil) -> str:
+def _variant_name(st: Stencil, field: bool, store: bool) -> str:
+    return f"stream_collide_{st.name.lower()}{'_force' if field else ''}{'_store' if store else ''}"
+
+
+def _kernel_source(st: Stencil, field: bool, store: bool) -> str:
+    """One specialised kernel; branches on flags inside the cell loop stop vectorisation
+    (measured: 32 -> 16 MLUPS for a ``store`` flag, -> 9 for a ``use_field`` flag)."""
     d, q = st.d, st.q
     ax = _AXES[:d]
-    name = st.name.lower()
     srcs = ", ".join(f"s{i}" for i in range(q))
     dsts = ", ".join(f"d{i}" for i in range(q))
     uouts = ", ".join(f"u{a}_out" for a in ax)
     gs = ", ".join(f"g{a}" for a in ax)
     inner = ax[-1]
-    L = []
-    L.append("")
-    L.append("")
-    L.append("@numba.njit(**PARALLEL)")
-    L.append(f"def stream_collide_{name}({srcs},")
+    L = ["", "", "@numba.njit(**PARALLEL)"]
+    L.append(f"def {_variant_name(st, field, store)}({srcs},")
     L.append(f"        {dsts},")
-    L.append(f"        solid, force, rho_out, {uouts}, omega_p, omega_m, {gs}, fscale,")
-    L.append("        use_solid, use_field, store):  # pragma: no cover - compiled")
-    L.append(f'    """One fused pull-stream + TRT/BGK + Guo collision step of {st.name}.')
+    L.append(f"        force, rho_out, {uouts}, omega_p, omega_m, {gs}, fscale):"
+             "  # pragma: no cover")
+    L.append(f'    """Fused pull-stream + TRT/BGK + Guo collision, {st.name}'
+             f'{", per-cell force" if field else ""}{", storing rho and u" if store else ""}.')
     L.append("")
     L.append("    ``s*`` hold post-collision populations of the previous step, one array")
     L.append("    per direction (separate arguments so the compiler sees no aliasing);")
@@ -217,46 +213,51 @@ def _kernel_source(st: Stencil) -> str:
     pl = dict(plus)
     mi[inner] = f"{inner} - 1"
     pl[inner] = f"{inner} + 1"
-    L.extend(_cell_body(st, mi, pl, ind + "    "))
+    L.extend(_cell_body(st, mi, pl, ind + "    ", field, store))
     # the two wrapped ends of the innermost axis
     L.append(f"{ind}for e in range(min(2, n{inner})):")
     L.append(f"{ind}    {inner} = 0 if e == 0 else n{inner} - 1")
     L.append(f"{ind}    {inner}m = {inner} - 1 if {inner} > 0 else n{inner} - 1")
     L.append(f"{ind}    {inner}p = {inner} + 1 if {inner} < n{inner} - 1 else 0")
-    L.extend(_cell_body(st, minus, plus, ind + "    "))
-    # driver: many steps per compiled call
-    fa = ", ".join(f"fa[{i}]" for i in range(q))
-    fb = ", ".join(f"fb[{i}]" for i in range(q))
-    L.append("")
-    L.append("")
-    L.append("@numba.njit(**HOT)")
-    L.append(f"def run_{name}(fa, fb, n_steps, solid, force, rho_out, {uouts}, omega_p, omega_m,")
-    L.append(f"        {gs}, fscale, use_solid, use_field, links, link_buf, cw):"
-             "  # pragma: no cover")
-    L.append(f'    """Take ``n_steps`` {st.name} steps, alternating ``fa -> fb -> fa``.')
+    L.extend(_cell_body(st, minus, plus, ind + "    ", field, store))
+    return "\n".join(L) + "\n"
+
+
+def _driver_source(st: Stencil, field: bool) -> str:
+    q = st.q
+    ax = _AXES[: st.d]
+    name = f"run_{st.name.lower()}{'_force' if field else ''}"
+    uouts = ", ".join(f"u{a}_out" for a in ax)
+    gs = ", ".join(f"g{a}" for a in ax)
+    L = ["", "", "@numba.njit(**HOT)"]
+    L.append(f"def {name}(fa, fb, n_steps, solid_cells, force, rho_out, {uouts}, omega_p,")
+    L.append(f"        omega_m, {gs}, fscale, links, link_buf, cw):  # pragma: no cover")
+    L.append(f'    """Take ``n_steps`` {st.name} steps'
+             f'{" with a per-cell force" if field else ""}, alternating ``fa -> fb -> fa``.')
     L.append("")
     L.append("    ``fa`` (q, *shape) holds the current post-collision populations; after an")
-    L.append("    odd number of steps the result is in ``fb``. Macroscopic fields are")
-    L.append("    stored on the last step only. ``links`` is the tuple of link arrays of")
-    L.append("    :func:`fluid._kernels.apply_links`; ``cw`` = (c, w) of the stencil.")
+    L.append("    odd number of steps the result is in ``fb``. Each step: boundary links")
+    L.append("    (``_kernels.apply_links``), the fused kernel, then the solid cells are reset")
+    L.append("    to rest (``_kernels.reset_solid``; the kernel has no branch for them, and")
+    L.append("    their inputs are finite ghost or rest values). ``rho_out`` and ``u*_out``")
+    L.append("    are written on the last step only (solid cells there: reset by the caller).")
     L.append('    """')
     L.append("    n_cells = fa[0].size")
     L.append(f"    fa2 = fa.reshape(({q}, n_cells))")
     L.append(f"    fb2 = fb.reshape(({q}, n_cells))")
     L.append("    for s in range(n_steps):")
     L.append("        store = s == n_steps - 1")
-    L.append("        if s % 2 == 0:")
-    L.append("            apply_links(fa2, links, link_buf, cw[0], cw[1])")
-    L.append(f"            stream_collide_{name}({fa},")
-    L.append(f"                {fb},")
-    L.append(f"                solid, force, rho_out, {uouts}, omega_p, omega_m, {gs}, fscale,")
-    L.append("                use_solid, use_field, store)")
-    L.append("        else:")
-    L.append("            apply_links(fb2, links, link_buf, cw[0], cw[1])")
-    L.append(f"            stream_collide_{name}({fb},")
-    L.append(f"                {fa},")
-    L.append(f"                solid, force, rho_out, {uouts}, omega_p, omega_m, {gs}, fscale,")
-    L.append("                use_solid, use_field, store)")
+    for parity, (a, b) in enumerate((("fa", "fb"), ("fb", "fa"))):
+        L.append(f"        {'if s % 2 == 0' if parity == 0 else 'else'}:")
+        L.append(f"            apply_links({a}2, links, link_buf, cw[0], cw[1])")
+        for st_flag in (False, True):
+            L.append(f"            {'if store' if st_flag else 'if not store'}:")
+            L.append(f"                {_variant_name(st, field, st_flag)}("
+                     + ", ".join(f"{a}[{i}]" for i in range(q)) + ",")
+            L.append("                    " + ", ".join(f"{b}[{i}]" for i in range(q)) + ",")
+            L.append(f"                    force, rho_out, {uouts}, omega_p, omega_m, {gs},"
+                     " fscale)")
+        L.append(f"            reset_solid({b}2, solid_cells, cw[1])")
     return "\n".join(L) + "\n"
 
 
@@ -272,10 +273,16 @@ def generate_source() -> str:
         "import numba",
         "",
         "from ._config import HOT, PARALLEL",
-        "from ._kernels import apply_links",
+        "from ._kernels import apply_links, reset_solid",
         "",
     ]
-    return "\n".join(head) + "".join(_kernel_source(s) for s in (D2Q9, D3Q19, D3Q27))
+    body = []
+    for st in (D2Q9, D3Q19, D3Q27):
+        for field in (False, True):
+            for store in (False, True):
+                body.append(_kernel_source(st, field, store))
+            body.append(_driver_source(st, field))
+    return "\n".join(head) + "".join(body)
 
 
 GENERATED_PATH = Path(__file__).with_name("_stream_collide.py")

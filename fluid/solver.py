@@ -9,7 +9,14 @@ from pathlib import Path
 import numpy as np
 
 from . import _kernels, _stream_collide
-from .boundaries import FACE_NAMES, PressureOutlet, build_links, check_pressure, resolve_faces
+from .boundaries import (
+    FACE_NAMES,
+    PressureOutlet,
+    VelocityInlet,
+    build_links,
+    check_pressure,
+    resolve_faces,
+)
 from .collision import MAGIC_DEFAULT, make_collision
 from .errors import DivergenceError, FluidInputError
 from .stencils import CS2, get_stencil
@@ -18,9 +25,12 @@ from .units import Units
 _log = logging.getLogger(__name__)
 
 _RUNNERS = {
-    "D2Q9": _stream_collide.run_d2q9,
-    "D3Q19": _stream_collide.run_d3q19,
-    "D3Q27": _stream_collide.run_d3q27,
+    ("D2Q9", False): _stream_collide.run_d2q9,
+    ("D3Q19", False): _stream_collide.run_d3q19,
+    ("D3Q27", False): _stream_collide.run_d3q27,
+    ("D2Q9", True): _stream_collide.run_d2q9_force,
+    ("D3Q19", True): _stream_collide.run_d3q19_force,
+    ("D3Q27", True): _stream_collide.run_d3q27_force,
 }
 
 
@@ -48,7 +58,8 @@ class LBMSolver:
     solid : bool array of ``shape``, optional
         Solid cells (halfway bounce-back on their faces).
     periodic : sequence of d bool, optional
-        Default: every axis without a face condition is periodic.
+        Default: fully periodic without ``boundaries``; with ``boundaries`` give it
+        explicitly unless every axis has face conditions.
     boundaries : mapping face -> condition, optional
         Face names ``"x-", "x+", "y-", "y+", "z-", "z+"``; conditions from
         :mod:`fluid.boundaries`. A non-periodic face without a condition is a no-slip
@@ -124,6 +135,12 @@ class LBMSolver:
         self._links = build_links(self.stencil, shape, self._solid, self.periodic,
                                   self._faces, units, self.mach_limit)
         self._link_buf = np.zeros(self._links[0].size)
+        # velocity inlets with a start-up ramp: their link rows and base velocities
+        self._ramps = []
+        for f, bc in self._faces.items():
+            if isinstance(bc, VelocityInlet) and bc.ramp_time > 0.0:
+                rows = np.flatnonzero(self._links[6] == 1 + f)
+                self._ramps.append((bc, rows, self._links[7][rows].copy()))
         self._cw = (self.stencil.c.copy(), self.stencil.w.copy())
 
         q = self.stencil.q
@@ -135,7 +152,7 @@ class LBMSolver:
         self._use_field = False
         self._body_force = np.zeros(d)
         self.body_force = np.zeros(d) if body_force is None else body_force
-        self._runner = _RUNNERS[self.stencil.name]
+        self._solid_cells = np.flatnonzero(self._solid.reshape(-1)).astype(np.int64)
         self.fixed_dt = units.dt
         self.time = 0.0
         self.n_steps = 0
@@ -271,6 +288,8 @@ class LBMSolver:
             raise FluidInputError(f"n_steps={n_steps!r} must be >= 0")
         while n > 0:
             chunk = min(n, self.check_every - self._since_check)
+            if self._ramps and any(self.time < bc.ramp_time for bc, _, _ in self._ramps):
+                chunk = min(chunk, 10)
             self._run(chunk)
             n -= chunk
 
@@ -278,15 +297,27 @@ class LBMSolver:
         """Advance by ``duration`` [s], rounded to whole lattice steps."""
         self.advance(None, self.units.time_to_steps(duration))
 
+    def _update_ramps(self) -> None:
+        # the inlet velocity of the coming steps, evaluated at their mid time
+        aux = self._links[7]
+        for bc, rows, base in self._ramps:
+            aux[rows] = base * bc.ramp(self.time + 5.0 * self.fixed_dt)
+
     def _run(self, n: int) -> None:
+        if self._ramps:
+            self._update_ramps()
         a = self._f[self._cur]
         b = self._f[1 - self._cur]
         g = self.units.force_density_to_lattice(self._body_force)
         fscale = 1.0 / self.units.force_density_scale
         u = [self._u[k] for k in range(self.dim)]
-        self._runner(a, b, n, self._solid, self._force, self._rho, *u, self._omega_p,
-                     self._omega_m, *[float(x) for x in g], fscale, bool(self._solid.any()),
-                     self._use_field, self._links, self._link_buf, self._cw)
+        runner = _RUNNERS[self.stencil.name, self._use_field]
+        runner(a, b, n, self._solid_cells, self._force, self._rho, *u, self._omega_p,
+               self._omega_m, *[float(x) for x in g], fscale, self._links, self._link_buf,
+               self._cw)
+        if self._solid_cells.size:
+            self._rho[self._solid] = 1.0
+            self._u[:, self._solid] = 0.0
         if n % 2 == 1:
             self._cur = 1 - self._cur
         self.n_steps += n
