@@ -122,6 +122,15 @@ class SurfaceTopology:
     sub_parent: np.ndarray
     sub_ref: np.ndarray
 
+    @property
+    def sub_facet_parents(self) -> np.ndarray:
+        """Mesh facet id of each flat sub-facet, (n_facets,) int64 (computed once)."""
+        cached = self.__dict__.get("_sub_facet_parents")
+        if cached is None:
+            cached = self.parent_facets[self.sub_parent]
+            object.__setattr__(self, "_sub_facet_parents", cached)
+        return cached
+
     @classmethod
     def build(cls, kind: str, parent_facets: np.ndarray, parent_fe_nodes: np.ndarray,
               outward: np.ndarray) -> SurfaceTopology:
@@ -142,8 +151,6 @@ class SurfaceTopology:
         node_ids, local = np.unique(parent_fe_nodes, return_inverse=True)
         local = local.reshape(parent_fe_nodes.shape).astype(np.int64)
         sub = np.asarray(_SUBDIVISION[kind])  # (n_sub, dim)
-        if kind in ("tri6",):
-            pass
         n_par, n_sub = local.shape[0], sub.shape[0]
         facets = local[:, sub].reshape(n_par * n_sub, sub.shape[1])
         sub_ref = np.broadcast_to(_REF_NODES[kind][sub], (n_par, *_REF_NODES[kind][sub].shape))
@@ -185,7 +192,7 @@ class Surface:
         self._topo = topology
         self.facets = topology.facets
         self.node_ids = topology.node_ids
-        self.parent_facets = topology.parent_facets[topology.sub_parent]
+        self.parent_facets = topology.sub_facet_parents
         self.vertices = vertices
         self.velocities = velocities
         self.n_nodes = int(n_nodes)
