@@ -311,3 +311,40 @@ def test_stiffness_equals_skfem_linear_elasticity_model():
     body = bar("tet", 2, divisions=(2, 1, 1))
     ref = skfem.asm(linear_elasticity(STEEL.lame_lambda, STEEL.shear_modulus), body.basis)
     assert abs(body.stiffness - ref).max() <= 1e-13 * abs(ref).max()
+
+
+def test_node_selection_by_tag_mask_ids_includes_p2_midnodes():
+    body = bar("tet", 2, divisions=(2, 2, 2))
+    by_tag = body.fix("left")
+    face = np.flatnonzero(np.isclose(body.nodes[0], 0.0))
+    np.testing.assert_array_equal(by_tag, face)  # vertices and mid-edge nodes of the face
+    assert by_tag.size == 25 and np.any(by_tag >= body.n_vertices)
+    mask = np.zeros(body.n_nodes, dtype=bool)
+    mask[face] = True
+    np.testing.assert_array_equal(body.fix(mask), face)
+    np.testing.assert_array_equal(body.fix(face[::-1].copy()), face)
+    with pytest.raises(FemInputError, match="outside"):
+        body.fix(np.array([body.n_nodes]))
+    with pytest.raises(FemInputError, match=r"displacement\(x\) returned shape"):
+        body.prescribe("left", lambda x: x[:2])
+    with pytest.raises(FemInputError, match="NaN or inf"):
+        body.prescribe("left", (np.nan, 0.0, 0.0))
+
+
+def test_prescribed_displacement_static_and_dynamic():
+    """Pulling one end by d with the other end on rollers: uniform strain d / L."""
+    for integrator in ("static", "newmark"):
+        body = bar("hex", 1, integrator=integrator)
+        body.fix("left", components=0)
+        body.fix(lambda x: np.isclose(x[1], 0.0), components=1)
+        body.fix(lambda x: np.isclose(x[2], 0.0), components=2)
+        body.prescribe("right", (1e-4, 0.0, 0.0), components=0)
+        if integrator == "static":
+            body.solve()
+            np.testing.assert_allclose(body.displacement[:, 0], 1e-4 * body.nodes[0],
+                                       atol=1e-18)
+        else:
+            body.advance(1e-5, 3)
+            right = np.isclose(body.nodes[0], 1.0)
+            np.testing.assert_array_equal(body.displacement[right, 0], 1e-4)
+            np.testing.assert_array_equal(body.velocity[right, 0], 0.0)

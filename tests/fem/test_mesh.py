@@ -99,3 +99,12 @@ def test_pair_ids_finds_edges_in_any_order():
     ids = np.array([3, 0, 5])
     pairs = m.edges[::-1, ids]
     np.testing.assert_array_equal(pair_ids(m.edges, pairs), ids)
+
+
+def test_load_mesh_2d_with_planar_3d_points(tmp_path):
+    m = box_mesh((1.0, 1.0), (2, 2), "tri")
+    p3 = np.hstack([m.p.T, np.zeros((m.p.shape[1], 1))])
+    path = tmp_path / "tri.vtu"
+    meshio.Mesh(p3, [("triangle", m.t.T)]).write(path)
+    loaded = load_mesh(path)
+    assert type(loaded) is skfem.MeshTri1 and loaded.dim() == 2
