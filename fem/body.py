@@ -566,9 +566,10 @@ class ElasticBody:
         if restricted.shape[0] == 0:
             free = names
         else:
-            _, s, vt = np.linalg.svd(restricted, full_matrices=True)
-            s = np.concatenate([s, np.zeros(modes.shape[1] - s.size)])
-            null = vt[s <= 1e-8 * max(s.max(), 1.0)]
+            # modes left free by the constraints: null space of the small Gram matrix
+            gram = restricted.T @ restricted
+            eigval, eigvec = np.linalg.eigh(gram)
+            null = eigvec[:, eigval <= 1e-12 * max(eigval.max(), 1.0)].T
             free = [names[int(np.argmax(np.abs(vec)))] for vec in null]
         if free:
             raise SingularStiffnessError(
