@@ -1,0 +1,31 @@
+"""grainlab.coupling: the scheduler, the solver and coupler protocols, and the couplers.
+
+Only this package knows about two physics at once (DESIGN.md rule 2).
+"""
+
+from .interface import Accumulating, Advancing, Coupler, ImpulseAverage, Solver, Writing
+from .simulation import (
+    BUDGET_KEYS,
+    CheckpointError,
+    RunResult,
+    SchedulerError,
+    Simulation,
+    StepPlan,
+    order_couplers,
+)
+
+__all__ = [
+    "BUDGET_KEYS",
+    "Accumulating",
+    "Advancing",
+    "CheckpointError",
+    "Coupler",
+    "ImpulseAverage",
+    "RunResult",
+    "SchedulerError",
+    "Simulation",
+    "Solver",
+    "StepPlan",
+    "Writing",
+    "order_couplers",
+]

@@ -76,3 +76,68 @@ class Coupler(Protocol):
 
     def exchange(self, dt: float) -> None:
         """Exchange data for a macro step of length ``dt`` [s]."""
+
+
+@runtime_checkable
+class Accumulating(Protocol):
+    """Optional: a coupler that time-averages a load over a subcycled solver's substeps.
+
+    The scheduler calls :meth:`accumulate` after every substep of each solver
+    named in the coupler's ``reads``, so a load passed from a fine solver to a
+    coarse one can be the impulse over the macro step divided by its length
+    (see :class:`ImpulseAverage`); :meth:`Coupler.exchange` then hands it over.
+    """
+
+    def accumulate(self, name: str, dt: float) -> None:
+        """Solver ``name`` has just completed a substep of ``dt`` [s]."""
+
+
+class ImpulseAverage:
+    """Time average of a load over the substeps of a macro step (impulse / duration).
+
+    Passing the time average of the fine solver's load to the coarse solver
+    makes the impulse it receives equal, to round-off, to the impulse the
+    fine solver produced, whatever the subcycling ratio.
+
+    Parameters
+    ----------
+    shape : tuple of int
+        Shape of the load array (e.g. ``(n_nodes, 3)`` forces [N]).
+
+    Examples
+    --------
+    >>> avg = ImpulseAverage((2, 3))
+    >>> avg.add(np.ones((2, 3)), 0.5e-3)   # load [N] held for 0.5 ms
+    >>> avg.add(3 * np.ones((2, 3)), 0.5e-3)
+    >>> avg.mean()[0, 0], avg.duration
+    (2.0, 0.001)
+    """
+
+    def __init__(self, shape: tuple[int, ...]):
+        self.impulse = np.zeros(shape)
+        self.duration = 0.0
+
+    def add(self, load: np.ndarray, dt: float) -> None:
+        """Add ``load`` held for ``dt`` [s] (``impulse += load * dt``)."""
+        self.impulse += np.asarray(load, dtype=np.float64) * dt
+        self.duration += dt
+
+    def mean(self) -> np.ndarray:
+        """Impulse divided by the accumulated duration; zeros when nothing was added."""
+        if self.duration == 0.0:
+            return np.zeros_like(self.impulse)
+        return self.impulse / self.duration
+
+    def reset(self) -> None:
+        """Start a new macro step."""
+        self.impulse[...] = 0.0
+        self.duration = 0.0
+
+    def state(self) -> dict[str, np.ndarray]:
+        """Arrays to restore bitwise with :meth:`load_state`."""
+        return {"impulse": self.impulse.copy(), "duration": np.array(self.duration)}
+
+    def load_state(self, state: dict[str, np.ndarray]) -> None:
+        """Restore a :meth:`state`."""
+        self.impulse[...] = state["impulse"]
+        self.duration = float(state["duration"])

@@ -1,0 +1,195 @@
+"""Initial particle positions: a jittered lattice and random sequential addition.
+
+Both return centres of non-overlapping spheres that lie inside an
+axis-aligned box ``[lo, hi]`` (every sphere entirely inside), reproducibly for
+a given ``seed``. They are starting points: pour or compress the result with
+the solver to reach a dense packing.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import DemInputError
+
+RSA_JAMMING_FRACTION = 0.384
+"""Saturation packing fraction of random sequential addition of equal spheres
+(Talbot, Tarjus, Van Tassel and Viot, Colloids Surf. A 165 (2000) 287)."""
+
+
+def _box(lo, hi) -> tuple[np.ndarray, np.ndarray]:
+    lo = np.array(lo, dtype=np.float64)
+    hi = np.array(hi, dtype=np.float64)
+    for name, v in (("lo", lo), ("hi", hi)):
+        if v.shape != (3,) or not np.all(np.isfinite(v)):
+            raise DemInputError(f"{name}={v.tolist()} must be 3 finite numbers [m]")
+    if not np.all(hi > lo):
+        raise DemInputError(f"hi={hi.tolist()} must exceed lo={lo.tolist()} on every axis")
+    return lo, hi
+
+
+def lattice_with_jitter(lo, hi, radius: float, n: int | None = None, jitter: float = 0.1,
+                        seed: int = 0) -> np.ndarray:
+    """Centres on a simple cubic lattice, each moved randomly by up to ``jitter * radius``.
+
+    The lattice spacing is ``2 radius (1 + jitter)`` and each centre moves by
+    a random vector of length at most ``jitter * radius``, so no two spheres
+    overlap, by construction. The lattice is centred in the box, which keeps
+    the same clearance across the box faces: the spheres do not overlap their
+    periodic images either when the box is periodic.
+
+    Parameters
+    ----------
+    lo, hi : (3,) array_like [m]
+        Box corners.
+    radius : float [m]
+        Sphere radius (the largest one, for a polydisperse set), > 0.
+    n : int, optional
+        Number of centres; default all lattice sites. The sites are filled
+        from the bottom (lowest z first, then y, then x).
+    jitter : float [-]
+        Largest random displacement as a fraction of the radius, in [0, 1].
+    seed : int
+        Seed of the random generator (:func:`numpy.random.default_rng`).
+
+    Returns
+    -------
+    positions : (n, 3) float64 [m]
+
+    Raises
+    ------
+    dem.DemInputError
+        Bad box, radius, jitter or n, or more spheres than sites.
+    """
+    lo, hi = _box(lo, hi)
+    if not isinstance(radius, int | float) or not radius > 0 or not math.isfinite(radius):
+        raise DemInputError(f"radius={radius!r} must be a positive finite number [m]")
+    if not isinstance(jitter, int | float) or not 0.0 <= jitter <= 1.0:
+        raise DemInputError(f"jitter={jitter!r} must be in [0, 1] (a fraction of the radius)")
+    spacing = 2.0 * radius * (1.0 + jitter)
+    lengths = hi - lo
+    counts = np.floor((lengths - spacing) / spacing).astype(np.int64) + 1
+    counts = np.where(lengths >= spacing, counts, 0)
+    capacity = int(np.prod(counts))
+    if n is None:
+        n = capacity
+    if not isinstance(n, int | np.integer) or n < 1:
+        raise DemInputError(f"n={n!r} must be a positive integer")
+    if n > capacity:
+        raise DemInputError(
+            f"n={n} spheres of radius {radius:g} m do not fit the box {lengths.tolist()} m: the "
+            f"lattice of spacing {spacing:g} m has {capacity} sites ({counts.tolist()}); "
+            "enlarge the box, reduce n or jitter")
+    offset = 0.5 * (lengths - (counts - 1) * spacing)
+    axes = [lo[a] + offset[a] + spacing * np.arange(counts[a]) for a in range(3)]
+    z, y, x = np.meshgrid(axes[2], axes[1], axes[0], indexing="ij")
+    sites = np.column_stack([x.ravel(), y.ravel(), z.ravel()])[:n]
+    rng = np.random.default_rng(seed)
+    direction = rng.normal(size=(n, 3))
+    direction /= np.maximum(np.linalg.norm(direction, axis=1), 1e-300)[:, None]
+    length = jitter * radius * rng.random(n) ** (1.0 / 3.0)  # uniform in the ball
+    return sites + direction * length[:, None]
+
+
+def random_sequential_addition(lo, hi, radii, seed: int = 0,
+                               max_attempts: int = 1000) -> np.ndarray:
+    """Random non-overlapping centres, placed one by one (random sequential addition).
+
+    Spheres are placed largest first at uniformly random points of the box;
+    a candidate overlapping a sphere already placed (cell-binned test over
+    the 27 neighbouring cells of edge twice the largest radius) is drawn
+    again, up to ``max_attempts`` times per sphere. Random sequential
+    addition of equal spheres saturates near a packing fraction of 0.384
+    (:data:`RSA_JAMMING_FRACTION`): ask for well below that.
+
+    Parameters
+    ----------
+    lo, hi : (3,) array_like [m]
+        Box corners; every sphere lies entirely inside.
+    radii : (n,) array_like [m]
+        Radii, > 0.
+    seed : int
+        Seed of the random generator (:func:`numpy.random.default_rng`).
+    max_attempts : int
+        Candidates drawn per sphere before giving up, >= 1.
+
+    Returns
+    -------
+    positions : (n, 3) float64 [m]
+        In the order of ``radii``.
+
+    Raises
+    ------
+    dem.DemInputError
+        Bad input, a sphere larger than the box, a packing fraction above
+        0.5, or a sphere that found no free place in ``max_attempts`` draws.
+    """
+    lo, hi = _box(lo, hi)
+    r = np.array(radii, dtype=np.float64).reshape(-1)
+    if r.size == 0:
+        raise DemInputError("radii is empty: give at least one radius [m]")
+    if not np.all(np.isfinite(r)) or np.any(r <= 0):
+        k = int(np.flatnonzero(~(np.isfinite(r) & (r > 0)))[0])
+        raise DemInputError(f"radii[{k}]={r[k]!r} must be a positive finite number [m]")
+    if not isinstance(max_attempts, int | np.integer) or max_attempts < 1:
+        raise DemInputError(f"max_attempts={max_attempts!r} must be a positive integer")
+    lengths = hi - lo
+    r_max = float(r.max())
+    if np.any(lengths < 2.0 * r_max):
+        raise DemInputError(f"the box {lengths.tolist()} m is narrower than the largest sphere "
+                            f"(diameter {2 * r_max:g} m): enlarge the box")
+    fraction = float(np.sum(4.0 / 3.0 * math.pi * r**3) / np.prod(lengths))
+    if fraction > 0.5:
+        raise DemInputError(
+            f"{r.size} spheres fill {fraction:.3f} of the box {lengths.tolist()} m; random "
+            f"sequential addition saturates near {RSA_JAMMING_FRACTION}: enlarge the box, reduce "
+            "the number of spheres, or use lattice_with_jitter and compress")
+    cell = 2.0 * r_max
+    dims = np.maximum(np.floor(lengths / cell).astype(np.int64), 1)
+    cell_size = lengths / dims
+    bins: dict[tuple, list[int]] = {}
+    rng = np.random.default_rng(seed)
+    pos = np.empty((r.size, 3))
+    order = np.argsort(-r, kind="stable")
+    for placed, i in enumerate(order):
+        ri = r[i]
+        span = lengths - 2.0 * ri
+        for _attempt in range(max_attempts):
+            x = lo + ri + span * rng.random(3)
+            c = np.minimum(((x - lo) / cell_size).astype(np.int64), dims - 1)
+            if not _overlaps(x, ri, c, dims, bins, pos, r):
+                break
+        else:
+            raise DemInputError(
+                f"random_sequential_addition placed {placed} of {r.size} spheres (packing "
+                f"fraction {fraction:.3f} requested) and found no free place for the next in "
+                f"max_attempts={max_attempts} draws: enlarge the box, reduce the number of "
+                "spheres, raise max_attempts, or use lattice_with_jitter")
+        pos[i] = x
+        bins.setdefault(tuple(int(v) for v in c), []).append(int(i))
+    return pos
+
+
+def _overlaps(x, ri, c, dims, bins, pos, r) -> bool:
+    """True if a sphere at ``x`` of radius ``ri`` overlaps one already in ``bins``."""
+    for dx in (-1, 0, 1):
+        cx = c[0] + dx
+        if cx < 0 or cx >= dims[0]:
+            continue
+        for dy in (-1, 0, 1):
+            cy = c[1] + dy
+            if cy < 0 or cy >= dims[1]:
+                continue
+            for dz in (-1, 0, 1):
+                cz = c[2] + dz
+                if cz < 0 or cz >= dims[2]:
+                    continue
+                members = bins.get((int(cx), int(cy), int(cz)))
+                if not members:
+                    continue
+                d = pos[members] - x
+                if np.any(np.einsum("ij,ij->i", d, d) < (r[members] + ri) ** 2):
+                    return True
+    return False
