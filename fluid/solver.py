@@ -225,7 +225,10 @@ class LBMSolver:
     def initialise(self, density=None, velocity=None) -> None:
         """Set the populations to equilibrium with the given fields.
 
-        ``f_i = w_i rho (1 + 3 c_i.u + 9/2 (c_i.u)^2 - 3/2 u.u)`` (Krueger 2017, eq. 3.54).
+        ``f_i = w_i rho (1 + 3 c_i.u' + 9/2 (c_i.u')^2 - 3/2 u'.u')`` (Krueger 2017,
+        eq. 3.54) with ``u' = u + F/(2 rho)`` (the populations are stored after
+        collision, when the force has added half of its step's momentum), using the
+        current ``body_force`` and ``force``: set forces first.
 
         Parameters
         ----------
@@ -254,10 +257,18 @@ class LBMSolver:
             raise FluidInputError(
                 f"initial velocity has lattice Mach number {speed:.3g} above "
                 f"mach_limit={self.mach_limit}; reduce it or dt")
+        # the stored populations are post-collision: their momentum is rho u + F/2, so
+        # that the first step's velocity (j + F/2)/rho is u + F/rho (Guo et al. 2002)
+        force = self.units.force_density_to_lattice(self._body_force)
+        u_eq = u_lat + 0.5 * force.reshape((d,) + (1,) * d) / rho_lat
+        if self._use_field:
+            u_eq += 0.5 * np.moveaxis(self.units.force_density_to_lattice(self._force), -1, 0) \
+                / rho_lat
+        u_eq[:, self._solid] = 0.0
         f = self._f[self._cur]
-        usq = (u_lat**2).sum(axis=0)
+        usq = (u_eq**2).sum(axis=0)
         for i in range(self.stencil.q):
-            cu = np.tensordot(self.stencil.c[i].astype(float), u_lat, axes=1)
+            cu = np.tensordot(self.stencil.c[i].astype(float), u_eq, axes=1)
             f[i] = self.stencil.w[i] * rho_lat * (1.0 + 3.0 * cu + 4.5 * cu * cu - 1.5 * usq)
         self._rho[...] = rho_lat
         self._u[...] = u_lat
