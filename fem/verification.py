@@ -260,35 +260,42 @@ def consistent_nodal_forces(n_points: int = 200, seed: int = 7) -> list[dict]:
     return records
 
 
-def _manufactured(dim: int, material: ElasticMaterial):
-    """u = c phi(x) + A x with phi = prod sin(pi x_i) on the unit box; body force b = -div sigma.
+# One-dimensional factors g, g', g'' of the manufactured solutions phi = prod_i g(x_i).
+_PROFILES = {
+    "sine": (lambda s: np.sin(np.pi * s), lambda s: np.pi * np.cos(np.pi * s),
+             lambda s: -np.pi**2 * np.sin(np.pi * s)),
+    "bubble": (lambda s: 4.0 * s * (1.0 - s), lambda s: 4.0 - 8.0 * s,
+               lambda s: -8.0 + 0.0 * s),
+}
 
-    ``div sigma = mu lap u + (lambda + mu) grad div u``; with u = c phi + A x
-    the linear part drops out: ``lap u = -dim pi^2 phi c`` and
+
+def _manufactured(dim: int, material: ElasticMaterial, profile: str = "sine"):
+    """u = c phi(x) + A x with phi = prod g(x_i) on the unit box; body force b = -div sigma.
+
+    ``g(s) = sin(pi s)`` ("sine") or ``4 s (1 - s)`` ("bubble"). With
+    ``div sigma = mu lap u + (lambda + mu) grad div u`` and ``u = c phi + A x``
+    the linear part drops out: ``lap u = c sum_i d_ii phi`` and
     ``(grad div u)_i = sum_j c_j d_i d_j phi``.
     """
     lam, mu = material.lame_lambda, material.shear_modulus
     c = np.array([1.0, -0.7, 0.5][:dim]) * 1e-3
     grad_a = 1e-3 * np.array([[0.3, 0.1, -0.2], [0.2, -0.1, 0.1], [0.1, 0.2, 0.3]])[:dim, :dim]
-    pi = np.pi
+    g, dg, ddg = _PROFILES[profile]
 
     def exact(x):
-        phi = np.prod(np.sin(pi * x), axis=0)
+        phi = np.prod(g(x), axis=0)
         return np.einsum("i,...->i...", c, phi) + np.einsum("ij,j...->i...", grad_a, x)
 
     def body_force(x):
-        s, co = np.sin(pi * x), np.cos(pi * x)
-        phi = np.prod(s, axis=0)
+        gx, dgx, ddgx = g(x), dg(x), ddg(x)
         hess = np.empty((dim, dim, *x.shape[1:]))
         for i in range(dim):
             for j in range(dim):
-                if i == j:
-                    hess[i, j] = -pi**2 * phi
-                else:
-                    others = [s[k] for k in range(dim) if k not in (i, j)]
-                    hess[i, j] = pi**2 * co[i] * co[j] * (np.prod(others, axis=0) if others
-                                                            else 1.0)
-        div_sigma = (mu * (-dim * pi**2) * np.einsum("i,...->i...", c, phi)
+                factors = [gx[k] for k in range(dim) if k not in (i, j)]
+                rest = np.prod(factors, axis=0) if factors else 1.0
+                hess[i, j] = (ddgx[i] if i == j else dgx[i] * dgx[j]) * rest
+        lap = np.trace(hess)
+        div_sigma = (mu * np.einsum("i,...->i...", c, lap)
                      + (lam + mu) * np.einsum("ij...,j->i...", hess, c))
         return -div_sigma
 
@@ -296,13 +303,14 @@ def _manufactured(dim: int, material: ElasticMaterial):
 
 
 def manufactured_error(element: str, order: int, divisions: int,
-                       material: ElasticMaterial | None = None) -> tuple[float, float, int]:
+                       material: ElasticMaterial | None = None,
+                       profile: str = "sine") -> tuple[float, float, int]:
     """L2 error of the manufactured solution; returns (relative L2 error, wall time [s], dofs)."""
     material = material or ElasticMaterial(1e6, 0.3, 1000.0)
     t0 = time.perf_counter()
     dim = 3 if element in ("tet", "hex") else 2
     mesh = box_mesh((1.0,) * dim, (divisions,) * dim, element)
-    exact, force = _manufactured(dim, material)
+    exact, force = _manufactured(dim, material, profile)
     body = ElasticBody(mesh, material, order=order, integrator="static")
     body.prescribe(_on_boundary(mesh), exact)
     body.apply_body_force(force)
@@ -606,6 +614,7 @@ def sweep(out_dir: Path, divisions_2d=(4, 8, 16, 32, 64), divisions_3d=(2, 4, 6,
         The files written.
     """
     import matplotlib
+    import matplotlib.ticker
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -637,6 +646,7 @@ def sweep(out_dir: Path, divisions_2d=(4, 8, 16, 32, 64), divisions_3d=(2, 4, 6,
     axes[0].set_xlabel("element size h [m]")
     axes[1].set_xlabel("wall time (assembly + solve) [s]")
     for ax in axes:
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_ylabel("relative L2 error")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend()
