@@ -457,8 +457,9 @@ def thin_plate(thickness: float = 0.01, divisions=(20, 4, 1)) -> list[dict]:
 
 
 def bar_period(integrator: str, n_elements: int = 40, dt_fraction: float = 0.01,
-               periods: float = 2.0) -> tuple[float, float, ElasticBody]:
-    """First longitudinal mode period of a fixed-free bar (hex mesh, nu = 0).
+               periods: float = 2.0, element: str = "hex",
+               order: int = 1) -> tuple[float, float, ElasticBody]:
+    """First longitudinal mode period of a fixed-free bar (nu = 0, lateral motion fixed).
 
     Exact: ``T = 4 L / c``, ``c = sqrt(E / rho)``. The bar starts in the mode
     shape ``u_x = U sin(pi x / 2L)``; the period is measured from the zero
@@ -468,8 +469,8 @@ def bar_period(integrator: str, n_elements: int = 40, dt_fraction: float = 0.01,
     t0 = time.perf_counter()
     length, side = 1.0, 0.05
     material = ElasticMaterial(2e11, 0.0, 7800.0)
-    mesh = box_mesh((length, side, side), (n_elements, 1, 1), "hex")
-    body = ElasticBody(mesh, material, order=1, integrator=integrator)
+    mesh = box_mesh((length, side, side), (n_elements, 1, 1), element)
+    body = ElasticBody(mesh, material, order=order, integrator=integrator)
     body.fix(lambda x: np.isclose(x[0], 0.0))
     body.fix(lambda x: np.ones(x.shape[1], dtype=bool), components=(1, 2))
     period = 4 * length / material.bar_wave_speed
@@ -493,17 +494,21 @@ def bar_period(integrator: str, n_elements: int = 40, dt_fraction: float = 0.01,
 def bar_mode(n_elements: int = 40) -> list[dict]:
     """Fixed-free bar: first longitudinal mode period within 1% (Newmark and central).
 
-    Error budget: spatial (lumped/consistent mass) ~ (pi h / 4L)^2 / 24 and
+    Q1 hexahedra (40 along the bar) and P2 tetrahedra (20 along the bar, HRZ
+    lumped mass for central). Error budget: spatial ~ (pi h / 4L)^2 / 24 and
     Newmark period elongation ~ (omega dt)^2 / 12 = 0.3% at dt = T/100.
     """
     records = []
     material_speed = math.sqrt(2e11 / 7800.0)
     exact = 4.0 / material_speed
-    for integrator in ("newmark", "central"):
-        measured, wall, body = bar_period(integrator, n_elements)
-        records.append(_record("bar_mode", f"{integrator}: first longitudinal period [s]",
-                               measured, exact, 0.01, wall,
-                               {"n_elements": n_elements, "n_steps": body.n_steps}))
+    for element, order, n in (("hex", 1, n_elements), ("tet", 2, max(n_elements // 2, 2))):
+        name = "hex Q1" if element == "hex" else "tet P2"
+        for integrator in ("newmark", "central"):
+            measured, wall, body = bar_period(integrator, n, element=element, order=order)
+            records.append(_record("bar_mode", f"{name} {integrator}: first longitudinal "
+                                   "period [s]", measured, exact, 0.01, wall,
+                                   {"n_elements": n, "n_steps": body.n_steps,
+                                    "element": name}))
     return records
 
 
