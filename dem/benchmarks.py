@@ -38,9 +38,11 @@ work the spread (``*_min`` / ``*_max``) is reported too.
 
 from __future__ import annotations
 
+import cProfile
 import json
 import math
 import os
+import pstats
 import re
 import resource
 import shutil
@@ -55,7 +57,6 @@ from pathlib import Path
 import numba
 import numpy as np
 
-from . import _kernels_neighbours as KN
 from . import _kernels_step as KS
 from .contact_models import HertzMindlin, LinearSpringDashpot
 from .io import read_lammps_data
@@ -307,7 +308,9 @@ def run_lammps(deck_text: str, procs: int, workdir: Path,
     -------
     dict or None
         ``loop_time_s``, ``steps``, ``atoms``, ``procs``, ``neighbor_builds``,
-        ``thermo`` ({step: [columns]}), ``peak_memory_mib`` (largest process),
+        ``thermo`` ({step: [columns]}), ``breakdown`` (LAMMPS's timing table:
+        seconds in pair, neigh, comm, output, modify, other), ``peak_memory_mib``
+        (largest process),
         ``command``; None when LAMMPS or mpirun is unavailable.
     """
     exe = lammps_executable()
@@ -347,6 +350,7 @@ def run_lammps(deck_text: str, procs: int, workdir: Path,
         "steps": int(loop.group(3)), "atoms": int(loop.group(4)),
         "neighbor_builds": int(builds.group(1)) if builds else None,
         "thermo": thermo,
+        "breakdown": _lammps_breakdown(out),
         "peak_memory_mib": int(rss.group(1)) / 1024.0 if rss else None,
         "command": " ".join(Path(c).name if os.path.isabs(c) else c for c in cmd),
     }
@@ -546,112 +550,177 @@ def run_chute(threads: int = 1, n_steps: int = 2000, repeats: int = 5,
     return [rec]
 
 
-def profile_chute(threads: int = 1, n_steps: int = 200, repeats: int = 5,
-                  data_path: str | os.PathLike | None = None,
-                  n_particles: int = 32000) -> list[dict]:
-    """Where the chute step goes: each kernel timed alone on the chute state.
+def _profile_split(stats: pstats.Stats) -> dict[str, float]:
+    """Cumulative seconds of the step-loop functions in a cProfile of ``advance``."""
+    names = {
+        ("_kernels_step.py", "run_steps"): "run_steps",
+        ("neighbours.py", "rebuild"): "rebuild",
+        ("_kernels_neighbours.py", "build_pair_list"): "build_pair_list",
+        ("_kernels_neighbours.py", "build_plane_wall_list"): "build_plane_wall_list",
+        ("solver.py", "_permute"): "reorder_permute",
+        ("_kernels_neighbours.py", "extract_history"): "extract_history",
+        ("_kernels_neighbours.py", "restore_history"): "restore_history",
+        ("_kernels_neighbours.py", "bin_particles"): "bin_particles",
+        ("_kernels_neighbours.py", "wrap_periodic"): "wrap_periodic",
+        ("solver.py", "advance"): "advance",
+    }
+    out = dict.fromkeys(names.values(), 0.0)
+    calls = dict.fromkeys(names.values(), 0)
+    for (filename, _, func), (_, ncalls, _, cum, _) in stats.stats.items():
+        key = names.get((Path(filename).name, func))
+        if key is not None:
+            out[key] += cum
+            calls[key] += ncalls
+    return {**{f"{k}_s": v for k, v in out.items()}, **{f"{k}_calls": c for k, c in calls.items()}}
 
-    On a solver advanced 100 steps from the initial state, times (medians of
-    ``repeats``) one call of ``compute_forces`` (and its part
-    ``pair_forces``), ``first_half``, ``second_half`` on copies of the
-    particle arrays, one list rebuild (``NeighbourLists.rebuild``: history
-    extraction, wrap, binning, optional reorder, ``build_pair_list``, history
-    merge) and ``build_pair_list`` alone; then ``advance(dt, n_steps)`` as a
-    whole. Per-step shares: kernels as measured, rebuilds amortised by the
-    measured rebuild rate; the remainder is the step loop's own cost
-    (displacement check, Python dispatch on rebuild returns).
+
+_LAMMPS_SECTIONS = ("Pair", "Neigh", "Comm", "Output", "Modify", "Other")
+
+
+def _lammps_breakdown(stdout: str) -> dict[str, float]:
+    """LAMMPS's own timing table (average seconds per section) from its screen output."""
+    out = {}
+    for line in stdout.splitlines():
+        cols = [c.strip() for c in line.split("|")]
+        if len(cols) >= 3 and cols[0] in _LAMMPS_SECTIONS:
+            try:
+                out[cols[0].lower()] = float(cols[2])
+            except ValueError:
+                continue
+    return out
+
+
+def profile_chute(threads: int = 1, n_steps: int = 2000, repeats: int = 21,
+                  data_path: str | os.PathLike | None = None, n_particles: int = 32000,
+                  lammps: bool = True) -> list[dict]:
+    """Where the chute step time goes, measured two ways.
+
+    1. In situ: ``advance(dt, n_steps)`` from the initial state under
+       :mod:`cProfile` (a few thousand calls, so its overhead is negligible):
+       seconds in the compiled step loop ``run_steps`` (forces and
+       integration) and in each part of the list rebuilds (``build_pair_list``,
+       reordering, history extraction and merge, binning), the rest being
+       Python glue.
+    2. In isolation, to split ``run_steps``: ``run_steps`` itself for 10
+       steps, and one call each of ``compute_forces`` (and its part
+       ``pair_forces``), ``first_half`` and ``second_half``, each on fresh
+       copies of the chute state after 100 steps, interleaved ``repeats``
+       times; minima and medians. The in-situ ``run_steps`` time is split in
+       the proportions of the minima (the minimum is the better estimate of
+       the intrinsic cost on a shared machine).
+    3. LAMMPS's own timing table (Pair, Neigh, Modify = integration and
+       fixes, Comm, Output, Other) for the same ``n_steps``, when ``lmp`` and
+       ``data.chute`` are there.
 
     Returns
     -------
     list of one dict
-        ``*_ms`` per call, ``*_ns_per_particle_step`` per step and
-        ``*_fraction`` of the measured step.
+        ``*_s`` totals, ``*_ns_per_particle_step`` and ``*_fraction`` of
+        the measured step; kernel calls as ``*_ms_min`` / ``*_ms_median``.
     """
     numba.set_num_threads(int(threads))
     state, source = load_chute(data_path, n_particles)
-    solver = build_chute(state)
-    solver.advance(CHUTE_DT, 100)
-    n = solver.n_particles
-
-    def copy_arrays():
-        return type(solver.arrays)(*[a.copy() for a in solver.arrays])
-
-    def copy_pairs():
-        return type(solver.lists.pairs)(*[a.copy() for a in solver.lists.pairs])
-
     dt = CHUTE_DT
-    s = solver
-    status = np.zeros(4, dtype=np.int64)
-
-    def t_call(fn, reps=repeats):
-        out = []
-        for _ in range(reps):
-            t0 = time.perf_counter()
-            fn()
-            out.append(time.perf_counter() - t0)
-        return statistics.median(out)
-
-    p = copy_arrays()
-    nl = copy_pairs()
-
-    def forces():
-        KS.compute_forces(p, nl, s.lists.walls, s.wall_arrays, s.domain_arrays, s.flags,
-                          s.params, s.gravity, dt, True, s.max_overlap, status)
-
-    def pair_only():
-        KS.pair_forces(p, nl, s.domain_arrays, s.flags, s.params, dt, True, s.max_overlap,
-                       status)
-
-    q = copy_arrays()
-    t_forces = t_call(forces)
-    t_pairs = t_call(pair_only)
-    t_first = t_call(lambda: KS.first_half(q, dt))
-    q = copy_arrays()
-    t_second = t_call(lambda: KS.second_half(q, dt))
-    lists = s.lists
-    dom = s.domain_arrays
-    cutoff = 2.0 * float(s.arrays.radius.max()) + s.skin
-    xb = s.arrays.x.copy()
-    nl2 = copy_pairs()
-
-    def pair_list():
-        _, _, ncell = lists.bin(xb, dom, cutoff)
-        KN.build_pair_list(xb, s.arrays.radius, ~s.arrays.free, dom.length, dom.half,
-                           dom.periodic, ncell, lists.cell_of, lists.cell_start,
-                           lists.cell_order, s.skin, nl2.start, nl2.nbr)
-
-    t_list = t_call(pair_list)
-    t_rebuild = t_call(s._rebuild)
-    # whole steps on a fresh solver from the initial state
     solver = build_chute(state)
-    solver.advance(dt, 10)
-    b0 = solver.lists.n_builds
-    t_adv = t_call(lambda: solver.advance(dt, n_steps), reps=max(1, repeats // 2))
-    rebuild_rate = (solver.lists.n_builds - b0) / (n_steps * max(1, repeats // 2))
-    step = t_adv / n_steps
-    per = {
-        "compute_forces": t_forces, "pair_forces": t_pairs,
-        "zero_and_body_forces": max(0.0, t_forces - t_pairs), "first_half": t_first,
-        "second_half": t_second, "rebuild": t_rebuild, "build_pair_list": t_list,
-    }
+    solver.advance(dt, 100)  # warm-up, and the state the kernels are timed on
+    n = solver.n_particles
     rec: dict[str, object] = {
         "name": "chute_profile", "threads": int(threads), "n_particles": n,
-        "source": "data.chute" if source else "generated",
-        "step_ns_per_particle_step": 1e9 * step / n,
-        "rebuilds_per_step": rebuild_rate,
+        "n_steps": int(n_steps), "source": "data.chute" if source else "generated",
     }
-    for key, val in per.items():
-        rec[f"{key}_ms"] = 1e3 * val
+    # 2. kernels in isolation, interleaved so that the machine's load hits them alike
+    s = solver
+    status = np.zeros(4, dtype=np.int64)
+    clock = np.zeros(2)
+    loop_steps = 10
+
+    def fresh():
+        return (type(s.arrays)(*[a.copy() for a in s.arrays]),
+                type(s.lists.pairs)(*[a.copy() for a in s.lists.pairs]))
+
+    def call(key, p, nl):
+        if key == "step_loop":
+            KS.run_steps(p, nl, s.lists.walls, s.wall_arrays, s.domain_arrays, s.flags,
+                         s.params, s.gravity, dt, loop_steps, s.skin, s.max_overlap, False,
+                         clock, status)
+        elif key == "compute_forces":
+            KS.compute_forces(p, nl, s.lists.walls, s.wall_arrays, s.domain_arrays, s.flags,
+                              s.params, s.gravity, dt, True, s.max_overlap, status)
+        elif key == "pair_forces":
+            KS.pair_forces(p, nl, s.domain_arrays, s.flags, s.params, dt, True,
+                           s.max_overlap, status)
+        elif key == "first_half":
+            KS.first_half(p, dt)
+        else:
+            KS.second_half(p, dt)
+
+    keys = ("step_loop", "compute_forces", "pair_forces", "first_half", "second_half")
+    samples: dict[str, list[float]] = {k: [] for k in keys}
+    for _ in range(int(repeats)):
+        for key in keys:
+            p, nl = fresh()
+            t0 = time.perf_counter()
+            call(key, p, nl)
+            elapsed = time.perf_counter() - t0
+            if key == "step_loop":
+                if status[3] == 0:
+                    continue
+                elapsed /= int(status[3])
+            samples[key].append(elapsed)
+    iso = {k: (min(v), statistics.median(v)) for k, v in samples.items() if v}
+    for key, (lo, med) in iso.items():
+        label = "step_loop_per_step" if key == "step_loop" else key
+        rec[f"{label}_ms_min"] = 1e3 * lo
+        rec[f"{label}_ms_median"] = 1e3 * med
+    # 1. in situ
+    solver = build_chute(state)
+    b0 = solver.lists.n_builds
+    prof = cProfile.Profile()
+    prof.enable()
+    solver.advance(dt, int(n_steps))
+    prof.disable()
+    split = _profile_split(pstats.Stats(prof))
+    rec["list_builds"] = solver.lists.n_builds - b0
+    total = split["advance_s"]
+    steps = n * int(n_steps)
+    rec["step_ns_per_particle_step"] = 1e9 * total / steps
+    parts = {
+        "run_steps": split["run_steps_s"],
+        "rebuild": split["rebuild_s"],
+        "build_pair_list": split["build_pair_list_s"],
+        "reorder_permute": split["reorder_permute_s"],
+        "history_extract_merge": split["extract_history_s"] + split["restore_history_s"],
+        "bin_particles": split["bin_particles_s"],
+        "rebuild_other": split["rebuild_s"] - split["build_pair_list_s"]
+        - split["reorder_permute_s"] - split["extract_history_s"]
+        - split["restore_history_s"] - split["bin_particles_s"],
+        "python_glue": total - split["run_steps_s"] - split["rebuild_s"],
+    }
+    # split run_steps by the isolated minima: forces, integration, the rest of the loop
+    loop_min = iso["step_loop"][0]
     shares = {
-        "compute_forces": t_forces, "first_half": t_first, "second_half": t_second,
-        "rebuild_amortised": t_rebuild * rebuild_rate,
+        "run_steps_compute_forces": iso["compute_forces"][0],
+        "run_steps_pair_forces": iso["pair_forces"][0],
+        "run_steps_integration": iso["first_half"][0] + iso["second_half"][0],
     }
-    shares["step_loop_other"] = step - sum(shares.values())
-    shares["pair_forces"] = t_pairs
-    shares["build_pair_list_amortised"] = t_list * rebuild_rate
+    shares["run_steps_loop_other"] = (loop_min - shares["run_steps_compute_forces"]
+                                      - shares["run_steps_integration"])
     for key, val in shares.items():
-        rec[f"{key}_ns_per_particle_step"] = 1e9 * val / n
-        rec[f"{key}_fraction"] = val / step
+        parts[key] = split["run_steps_s"] * val / loop_min
+    for key, val in parts.items():
+        rec[f"{key}_s"] = val
+        rec[f"{key}_ns_per_particle_step"] = 1e9 * val / steps
+        rec[f"{key}_fraction"] = val / total
+    # 3. LAMMPS's own split
+    exe = lammps_executable() if lammps else None
+    if exe is not None and source is not None:
+        with tempfile.TemporaryDirectory(prefix="grainlab_lammps_") as work:
+            res = run_lammps(_CHUTE_DECK.format(data=source, thermo=100, n_steps=int(n_steps)),
+                             int(threads), Path(work))
+        if res is not None:
+            rec["lammps_ns_per_particle_step"] = 1e9 * res["loop_time_s"] / steps
+            for key, val in res["breakdown"].items():
+                rec[f"lammps_{key}_ns_per_particle_step"] = 1e9 * val / steps
     return [rec]
 
 
