@@ -100,11 +100,15 @@ def contact_force(flags, prm, nx, ny, nz, delta, r_eff, m_eff, i_roll, arm_i, ar
         kn = prm[P_KN]
         kt = prm[P_KT]
         f_el = kn * delta
+        stiff_ratio = 1.0
     else:
         root = math.sqrt(r_eff * delta)
         kn = 2.0 * prm[P_KN] * root  # tangent stiffness dF/d(delta)
         kt = 8.0 * prm[P_KT] * root  # Mindlin no-slip
         f_el = (2.0 / 3.0) * kn * delta  # = 4/3 E* sqrt(R*) delta^1.5
+        # stiffness of the previous step (overlap delta + v_n dt) over the current one:
+        # the stored energy |F|^2 / 2k changes with k too, and the budget must see it
+        stiff_ratio = math.sqrt(max(delta + vn * dt, 0.0) / delta)
     if flags[F_DAMP_MODE] == DAMP_RATE:
         cn = m_eff * prm[P_DAMP_N]
         ct = m_eff * prm[P_DAMP_T]
@@ -128,13 +132,16 @@ def contact_force(flags, prm, nx, ny, nz, delta, r_eff, m_eff, i_roll, arm_i, ar
     ft2 = ftx * ftx + fty * fty + ftz * ftz
     fmax = prm[P_MU] * abs(fn)
     if ft2 > fmax * fmax:
+        # sliding: the force is mu |F_n| along the trial force, all of it carried by the
+        # spring (no damping while sliding), so |spring| <= mu |F_n| and the stored
+        # energy vanishes with the normal force
         ratio = fmax / math.sqrt(ft2)
         ftx *= ratio
         fty *= ratio
         ftz *= ratio
-        hx = ftx + ct * vtx
-        hy = fty + ct * vty
-        hz = ftz + ct * vtz
+        hx = ftx
+        hy = fty
+        hz = ftz
     d_t = 0.0
     if update:
         hist[k, 0] = hx
@@ -142,7 +149,8 @@ def contact_force(flags, prm, nx, ny, nz, delta, r_eff, m_eff, i_roll, arm_i, ar
         hist[k, 2] = hz
         d_t = -(ftx * vtx + fty * vty + ftz * vtz) * dt
         if kt > 0.0:
-            d_t -= (hx * hx + hy * hy + hz * hz - h2_old) / (2.0 * kt)
+            u_old = h2_old / (2.0 * kt * stiff_ratio) if stiff_ratio > 0.0 else 0.0
+            d_t -= (hx * hx + hy * hy + hz * hz) / (2.0 * kt) - u_old
 
     # torques of the tangential force about the centres: -a (n x F_t)
     cx = ny * ftz - nz * fty
@@ -204,7 +212,8 @@ def contact_force(flags, prm, nx, ny, nz, delta, r_eff, m_eff, i_roll, arm_i, ar
                 roll[k, 2] = ez
                 d_r = -(mx * wrx + my * wry + mz * wrz) * dt
                 if kr > 0.0:
-                    d_r -= (ex * ex + ey * ey + ez * ez - m2_old) / (2.0 * kr)
+                    u_old = m2_old / (2.0 * kr * stiff_ratio) if stiff_ratio > 0.0 else 0.0
+                    d_r -= (ex * ex + ey * ey + ez * ez) / (2.0 * kr) - u_old
         tix += mx
         tiy += my
         tiz += mz

@@ -214,11 +214,6 @@ def pack(model: ContactModel, materials: list[Material]) -> tuple[np.ndarray, np
                 row[K.P_KT] = (model.tangential_stiffness_ratio * model.normal_stiffness
                                if kt is None else kt)
             else:
-                if math.isinf(pp.youngs_modulus):
-                    raise DemInputError(
-                        f"materials {materials[a].name!r} and {materials[b].name!r} are both "
-                        "rigid (youngs_modulus=inf): a Hertz contact needs one compliant body"
-                    )
                 row[K.P_KN] = pp.youngs_modulus
                 row[K.P_KT] = pp.shear_modulus
             if rate_mode:

@@ -103,7 +103,7 @@ class PairProperties:
 
 
 def _harmonic(a: float, b: float) -> float:
-    return 1.0 / (a + b)
+    return 1.0 / (a + b) if a + b > 0.0 else math.inf
 
 
 def mix(a: Material, b: Material) -> PairProperties:

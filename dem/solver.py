@@ -225,6 +225,16 @@ class DemSolver:
             if wall.material not in self.materials:
                 self.materials.append(wall.material)
         self.flags, self.params = pack(model, self.materials)
+        n_pm = len(particles.materials)
+        if model.law == "hertz":
+            for a in range(n_pm):
+                for b in range(len(self.materials)):
+                    if math.isinf(self.params[a, b, 0]):
+                        raise DemInputError(
+                            f"materials {self.materials[a].name!r} and "
+                            f"{self.materials[b].name!r} are both rigid (youngs_modulus=inf): "
+                            "a Hertz contact needs at least one compliant body"
+                        )
         self.n_particles = n
 
         lengths = domain.lengths
