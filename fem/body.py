@@ -766,7 +766,15 @@ class ElasticBody:
         self._n_steps += 1
 
     def advance(self, dt: float, n_steps: int) -> None:
-        """Take ``n_steps`` steps of ``dt`` [s]."""
+        """Take ``n_steps`` steps of ``dt`` [s] (the scheduler's ``Advancing`` protocol).
+
+        Parameters
+        ----------
+        dt : float [s]
+            Step size, as for :meth:`step`.
+        n_steps : int
+            Number of steps (>= 0); nodal forces stay as last applied.
+        """
         for _ in range(int(n_steps)):
             self.step(dt)
 
@@ -1074,7 +1082,7 @@ class ElasticBody:
         u = self._u.reshape(self.n_nodes, self.dim)
         v = self._v.reshape(self.n_nodes, self.dim)
         vertices = self.nodes.T[ids] + u[ids]
-        return Surface(topo, vertices, v[ids].copy(), self.n_nodes)
+        return Surface(topo, vertices, v[ids], self.n_nodes)
 
     def _build_surface_topology(self) -> SurfaceTopology:
         mesh = self.mesh

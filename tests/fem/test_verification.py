@@ -98,3 +98,12 @@ def test_sweep_writes_csv_and_png(tmp_path):
             assert errs[1] < errs[0]
     assert paths[1].stat().st_size > 1000
     assert np.all([float(r["wall_time_s"]) > 0 for r in rows])
+
+
+def test_cli_verify_fem_json(capsys):
+    from coupling.cli import main
+
+    assert main(["verify", "fem", "--case", "traction_patch_test", "--json"]) == 0
+    records = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert len(records) == 6 and all(r["passed"] for r in records)
+    assert set(records[0]) == KEYS
