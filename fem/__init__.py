@@ -15,6 +15,7 @@ from .errors import (
     DegenerateMeshError,
     DivergenceError,
     FemInputError,
+    LinearSolverError,
     SingularStiffnessError,
     TimeStepError,
 )
@@ -28,6 +29,7 @@ __all__ = [
     "ElasticBody",
     "ElasticMaterial",
     "FemInputError",
+    "LinearSolverError",
     "SingularStiffnessError",
     "Surface",
     "TimeStepError",

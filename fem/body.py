@@ -33,7 +33,13 @@ import skfem
 import skfem.io.meshio
 from skfem.helpers import ddot, div, dot, sym_grad
 
-from .errors import DivergenceError, FemInputError, SingularStiffnessError, TimeStepError
+from .errors import (
+    DivergenceError,
+    FemInputError,
+    LinearSolverError,
+    SingularStiffnessError,
+    TimeStepError,
+)
 from .material import ElasticMaterial
 from .mesh import check_mesh, mesh_kind, pair_ids
 from .surface import Surface, SurfaceTopology
@@ -86,7 +92,10 @@ def _cg_solve(matrix: sp.spmatrix, rhs: np.ndarray, name: str) -> np.ndarray:
     precond = spla.LinearOperator(matrix.shape, matvec=lambda x: inv_diag * x)
     x, info = spla.cg(matrix, rhs, rtol=1e-14, atol=0.0, maxiter=2000, M=precond)
     if info != 0:
-        raise RuntimeError(f"CG on the {name} matrix did not converge (info={info})")
+        raise LinearSolverError(
+            f"CG on the {name} matrix did not converge in 2000 iterations (info={info}); "
+            "check the mesh for degenerate or badly shaped elements"
+        )
     return x
 
 

@@ -25,3 +25,7 @@ class TimeStepError(FemInputError):
 
 class DivergenceError(RuntimeError):
     """A time integration blew up (energy growth beyond the work put in, or NaN)."""
+
+
+class LinearSolverError(RuntimeError):
+    """An iterative solve (CG on a mass matrix) did not converge."""

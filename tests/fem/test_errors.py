@@ -9,4 +9,5 @@ def test_exception_hierarchy():
         assert issubclass(cls, errors.FemInputError)
         assert issubclass(cls, ValueError)
     assert issubclass(errors.DivergenceError, RuntimeError)
+    assert issubclass(errors.LinearSolverError, RuntimeError)
     assert not issubclass(errors.DivergenceError, ValueError)
