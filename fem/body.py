@@ -758,14 +758,15 @@ class ElasticBody:
         budget = self._energy_ref + self._work_abs + abs(d_work)
         if not math.isfinite(energy) or energy > _DIVERGENCE_FACTOR * budget and energy > 0:
             node = int(np.argmax(np.nan_to_num(np.abs(u), nan=np.inf))) // self.dim
+            cause = (f"dt={dt:.6g} s above the stable limit {self.stable_dt():.6g} s, or loads "
+                     "growing without bound" if self.integrator == "central" else
+                     "loads growing without bound (Newmark is unconditionally stable)")
             raise DivergenceError(
                 f"{self.integrator} integration diverged at t={self.time + dt:.6g} s, step "
                 f"{self._n_steps + 1}: energy {energy:.3e} J exceeds {_DIVERGENCE_FACTOR:g} x "
                 f"(initial energy + |external work|) = {_DIVERGENCE_FACTOR * budget:.3e} J; "
                 f"largest displacement at node {node} (x={self.nodes[:, node].tolist()}). "
-                f"Likely cause: dt={dt:.6g} s above the stable limit "
-                f"{self.stable_dt():.6g} s, or loads growing without bound. The body keeps "
-                "the last good state."
+                f"Likely cause: {cause}. The body keeps the last good state."
             )
         self._u, self._v, self._a, self._f_int = u, v, a, f_int
         self._external_work += d_work
