@@ -28,8 +28,9 @@ Schemes (lattice units, ``ibar`` the direction opposite to ``i``):
   falls back to bounce-back where the tangential neighbour is solid or outside.
 
 A population that crosses two faces at once (corner links) is handled by the
-face whose condition comes first in: no-slip, moving wall, free slip, velocity
-inlet, pressure.
+face whose condition comes first in: no-slip, moving wall, velocity inlet,
+pressure, free slip (a free-slip wall lets the inlet or outlet own the corner, so
+the inlet flux is exact; a no-slip wall owns it, so the corner is at rest).
 """
 
 from __future__ import annotations
@@ -67,7 +68,7 @@ class MovingWall:
 class FreeSlipWall:
     """A wall with zero tangential stress (specular reflection)."""
 
-    priority = 2
+    priority = 4
 
 
 @dataclass(frozen=True)
@@ -88,7 +89,7 @@ class VelocityInlet:
 
     velocity: Sequence[float] | Callable[[np.ndarray], np.ndarray]
     ramp_time: float = 0.0
-    priority = 3
+    priority = 2
 
     def ramp(self, t: float) -> float:
         """Ramp factor in [0, 1] at time ``t`` [s]."""
@@ -102,7 +103,7 @@ class PressureOutlet:
     """Prescribed gauge pressure ``pressure`` [Pa] on a face (anti-bounce-back)."""
 
     pressure: float = 0.0
-    priority = 4
+    priority = 3
 
 
 BOUNDARY_TYPES = (NoSlipWall, MovingWall, FreeSlipWall, VelocityInlet, PressureOutlet)
