@@ -122,7 +122,7 @@ class ParticleView:
 
     @external_forces.setter
     def external_forces(self, value):
-        self._set(self._s.arrays.ext_f, value, "external_forces")
+        self._s.set_external(forces=value)
 
     @property
     def external_torques(self) -> np.ndarray:
@@ -131,7 +131,7 @@ class ParticleView:
 
     @external_torques.setter
     def external_torques(self, value):
-        self._set(self._s.arrays.ext_t, value, "external_torques")
+        self._s.set_external(torques=value)
 
     @property
     def radii(self) -> np.ndarray:
@@ -202,7 +202,7 @@ class DemSolver:
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise DemInputError(f"gravity={gravity!r} must be 3 finite numbers [m/s^2]")
         for name, val, lo, hi in (("max_overlap", max_overlap, 0.0, 1.0),
-                                  ("max_initial_overlap", max_initial_overlap, 0.0, 1.0),
+                                  ("max_initial_overlap", max_initial_overlap, 0.0, math.inf),
                                   ("dt_safety", dt_safety, 0.0, 1.0)):
             if not lo < val <= hi:
                 raise DemInputError(f"{name}={val!r} is outside ({lo}, {hi}]")
@@ -381,6 +381,28 @@ class DemSolver:
                    f"{dt:.3g} s too large (stable_dt = {self.stable_dt():.3g} s), contacts too "
                    "soft for the loads, or particles inserted on top of each other")
         raise SimulationDiverged(msg, step, self.time, pid)
+
+    def set_external(self, forces=None, torques=None, solver_order: bool = False) -> None:
+        """Set the external force [N] and torque [N m] on every particle, (n, 3) each.
+
+        They act from the next step on (the current force is updated too, so
+        the first half-kick already sees them) until set again. With
+        ``solver_order`` the rows follow the solver's internal order
+        (``self.ids``), which avoids a permutation on hot coupling paths.
+        """
+        p = self.arrays
+        for value, ext, tot, name in ((forces, p.ext_f, p.f, "forces"),
+                                      (torques, p.ext_t, p.t, "torques")):
+            if value is None:
+                continue
+            val = np.asarray(value, dtype=np.float64)
+            if val.shape != ext.shape:
+                raise DemInputError(f"external {name} have shape {val.shape}; expected {ext.shape}")
+            if not np.all(np.isfinite(val)):
+                raise DemInputError(f"external {name} contain non-finite values")
+            new = val if solver_order else val[self.ids]
+            tot[p.free] += new[p.free] - ext[p.free]
+            ext[:] = new
 
     # --- internals -----------------------------------------------------------------
     def _permute(self, perm: np.ndarray) -> ParticleArrays:

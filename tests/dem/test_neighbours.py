@@ -1,0 +1,119 @@
+"""The cell-binned Verlet list against a brute-force O(N^2) search; history carry-over."""
+
+import math
+
+import numpy as np
+import pytest
+
+from dem import DemSolver, Domain, HertzMindlin, Material, Particles
+from dem.neighbours import expected_cell_checks, expected_list_length
+
+
+def brute_pairs(x, r, skin, lengths, periodic, fixed):
+    out = set()
+    n = len(x)
+    for i in range(n):
+        d = x[i] - x[i + 1:]
+        for a in range(3):
+            if periodic[a]:
+                d[:, a] -= lengths[a] * np.round(d[:, a] / lengths[a])
+        dist = np.linalg.norm(d, axis=1)
+        for k in np.flatnonzero(dist < r[i] + r[i + 1:] + skin):
+            j = i + 1 + k
+            if not (fixed[i] and fixed[j]):
+                out.add((i, j))
+    return out
+
+
+def list_pairs(solver):
+    pl = solver.lists.pairs
+    ids = solver.ids
+    out = set()
+    for i in range(solver.n_particles):
+        row = pl.nbr[pl.start[i]:pl.start[i + 1]]
+        assert np.all(np.diff(row) > 0), "rows must be sorted ascending"
+        for j in row:
+            a, b = int(ids[i]), int(ids[j])
+            out.add((min(a, b), max(a, b)))
+    return out
+
+
+def make_gas(n, box, r, seed, periodic, n_fixed=0):
+    rng = np.random.default_rng(seed)
+    # a dilute, non-overlapping gas by rejection
+    pts = []
+    radii = rng.uniform(0.6 * r, r, size=n)
+    while len(pts) < n:
+        p = rng.uniform(0, box, size=3)
+        k = len(pts)
+        if all(np.linalg.norm(((p - q + box / 2) % box) - box / 2) > radii[k] + radii[j]
+               for j, q in enumerate(pts)):
+            pts.append(p)
+    fixed = np.zeros(n, bool)
+    fixed[:n_fixed] = True
+    mat = Material(2500, 1e8, 0.3, 0.5, 0.5)
+    return Particles(np.array(pts), radii, mat, fixed=fixed), Domain((0, 0, 0), (box,) * 3,
+                                                                      periodic)
+
+
+@pytest.mark.parametrize("periodic", [(True, True, True), (True, False, False),
+                                      (False, False, False)])
+def test_list_equals_brute_force(periodic):
+    parts, dom = make_gas(300, 0.02, 1e-3, 1, periodic, n_fixed=20)
+    solver = DemSolver(parts, HertzMindlin(), domain=dom, skin=6e-4)
+    ref = brute_pairs(parts.positions, parts.radii, 6e-4, dom.lengths, periodic, parts.fixed)
+    assert list_pairs(solver) == ref
+
+
+def test_list_after_reorder_and_motion():
+    parts, dom = make_gas(300, 0.02, 1e-3, 2, (True, True, True))
+    rng = np.random.default_rng(3)
+    parts.velocities = rng.normal(scale=0.2, size=(300, 3))
+    solver = DemSolver(parts, HertzMindlin(), domain=dom, skin=4e-4, reorder_every=1)
+    solver.advance(solver.stable_dt(), 3000)
+    assert solver.lists.n_builds > 3
+    assert not np.array_equal(solver.ids, np.arange(300)), "particles were not renumbered"
+    x = solver.particles.positions
+    ref = brute_pairs(x, solver.particles.radii, 4e-4, dom.lengths, dom.periodic,
+                      solver.particles.fixed)
+    assert ref <= list_pairs(solver) or ref == list_pairs(solver)
+
+
+def test_expected_list_length_for_uncorrelated_points():
+    # uniformly random centres (overlaps allowed: the list does not care)
+    rng = np.random.default_rng(7)
+    n, box, r, skin = 4000, 0.05, 1e-3, 4e-4
+    x = rng.uniform(0, box, size=(n, 3))
+    phi = n * 4 / 3 * np.pi * r**3 / box**3
+    mat = Material(2500, 1e8, 0.3, 0.5, 0.5)
+    solver = DemSolver(Particles(x, r, mat), HertzMindlin(), skin=skin,
+                       max_initial_overlap=math.inf,
+                       domain=Domain((0, 0, 0), (box,) * 3, (True,) * 3))
+    measured = solver.lists.n_pairs / n
+    expected = expected_list_length(phi, r, skin)
+    # Poisson counts: the mean over 4000 particles is within a few percent
+    assert measured == pytest.approx(expected, rel=0.05)
+    edge = float(solver.lists.cell_edge[0])
+    assert expected_cell_checks(phi, r, edge) > expected
+
+
+def test_history_survives_rebuild_and_renumbering():
+    # two resting spheres in contact under a tangential load keep their spring
+    mat = Material(2500, 1e8, 0.3, 0.5, 0.5)
+    r = 1e-3
+    x = np.array([[0.005, 0.005, 0.005], [0.005, 0.005, 0.005 + 2 * r - 1e-6]])
+    v = np.array([[0.0, 0.0, 0.0], [1e-3, 0.0, 0.0]])
+    solver = DemSolver(Particles(x, r, mat, velocities=v), HertzMindlin())
+    solver.advance(1e-7, 5)
+    h_before = solver.lists.pairs.hist[0].copy()
+    assert np.linalg.norm(h_before) > 0
+    solver._rebuild()
+    assert np.array_equal(solver.lists.pairs.hist[0], h_before)
+    # renumber by hand through the public mechanism
+    solver.reorder_every = 1
+    solver.lists.n_builds = 1
+    solver._rebuild()
+    if solver.ids[0] == 1:  # swapped: the history is the force on the other particle
+        assert np.array_equal(solver.lists.pairs.hist[0], -h_before)
+    else:
+        assert np.array_equal(solver.lists.pairs.hist[0], h_before)
