@@ -145,3 +145,35 @@ def test_surface_of_hand_built_hex_mesh():
                                    np.linspace(0, 1, 2))
     s = ElasticBody(m, MAT).surface()
     assert s.triangles.shape == (2 * m.boundary_facets().size, 3)
+
+
+@pytest.mark.parametrize(("element", "order"), [("tet", 2), ("hex", 1)])
+def test_uniform_pressure_through_point_loads_gives_uniform_stress(element, order):
+    """Point loads at quadrature points of the top face, through nodal_forces and
+    apply_nodal_forces, give the exact uniform stress sigma_zz = -p (1e-10); lumping
+    the same loads equally on the face nodes would not (checked for P2)."""
+    body = make(element, order)
+    for c in range(3):
+        body.fix(lambda x, c=c: np.isclose(x[c], 0.0), components=c)
+    p = 2e4
+    s = body.surface()
+    top = np.flatnonzero(np.all(np.isclose(s.vertices[s.facets][:, :, 2], 1.0), axis=1))
+    x = s.vertices[s.facets[top]]
+    bary = np.array([[0.5, 0.5, 0.0], [0.0, 0.5, 0.5], [0.5, 0.0, 0.5]])
+    area = 0.5 * np.linalg.norm(np.cross(x[:, 1] - x[:, 0], x[:, 2] - x[:, 0]), axis=1)
+    points = np.einsum("qk,fkd->fqd", bary, x).reshape(-1, 3)
+    forces = np.zeros_like(points)
+    forces[:, 2] = -p * np.repeat(area / 3.0, 3)
+    body.apply_nodal_forces(s.nodal_forces(np.repeat(top, 3), points, forces))
+    body.solve()
+    sig = body.stress("quadrature")
+    expected = np.zeros((3, 3))
+    expected[2, 2] = -p
+    assert np.abs(sig - expected).max() < 1e-10 * p
+    if order == 2:
+        lumped = np.zeros((body.n_nodes, 3))
+        face = np.flatnonzero(np.isclose(body.nodes[2], 1.0))
+        lumped[face, 2] = -p / face.size
+        body.apply_nodal_forces(lumped)
+        body.solve()
+        assert np.abs(body.stress("quadrature") - expected).max() > 1e-2 * p
