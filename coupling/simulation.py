@@ -693,10 +693,11 @@ class Simulation:
         defaults = self.run_defaults
         if t_end is None and n_steps is None:
             t_end = defaults.get("t_end")
-        if output_every is None and output_every_steps is None:
-            output_every = defaults.get("output_every")
-        if checkpoint_every is None and checkpoint_every_steps is None:
-            checkpoint_every = defaults.get("checkpoint_every")
+        if output is not None:  # without a folder, default intervals do not apply
+            if output_every is None and output_every_steps is None:
+                output_every = defaults.get("output_every")
+            if checkpoint_every is None and checkpoint_every_steps is None:
+                checkpoint_every = defaults.get("checkpoint_every")
         if dt is None:
             dt = defaults.get("dt")
         if restart is not None:
