@@ -676,7 +676,9 @@ class ElasticBody:
         if free.size <= 300:
             return float(scipy.linalg.eigvalsh(a.toarray())[-1]) * (1.0 + 1e-12)
         try:
-            lam = spla.eigsh(a, k=1, which="LA", tol=1e-8, return_eigenvectors=False)
+            # fixed start vector: stable_dt() is reproducible bitwise (restarts)
+            v0 = np.random.default_rng(0).uniform(0.5, 1.5, free.size)
+            lam = spla.eigsh(a, k=1, which="LA", tol=1e-8, v0=v0, return_eigenvectors=False)
             return float(lam[0]) * (1.0 + 1e-6)
         except spla.ArpackNoConvergence:
             logger.warning("Lanczos did not converge; using the Gershgorin bound for stable_dt")

@@ -158,6 +158,10 @@ def test_large_mesh_stable_dt_uses_lanczos_and_is_safe():
     lam = scipy.linalg.eigh(k, np.diag(m), eigvals_only=True)[-1]
     ratio = body.stable_dt() / (2.0 / math.sqrt(lam))
     assert 1.0 - 1e-5 < ratio <= 1.0
+    # reproducible bitwise in a fresh body (a restarted run must pick the same dt)
+    again = bar("hex", 1, integrator="central", divisions=(12, 3, 3))
+    again.fix("left")
+    assert again.stable_dt() == body.stable_dt()
 
 
 def test_rayleigh_damping_dissipates_energy_and_shrinks_stable_dt():
