@@ -115,8 +115,9 @@ def read_vti(path: Path) -> dict[str, np.ndarray]:
     return out
 
 
-def write_frame(solver, path_stem: Path) -> list[Path]:
-    """Write one frame of ``solver`` as ``<path_stem>.vti`` and add it to a ``.pvd`` series.
+def write_frame(solver, path_stem: Path, series: bool = False) -> list[Path]:
+    """Write one frame of ``solver`` as ``<path_stem>.vti``; with ``series``, add it to a
+    ``.pvd`` collection and return both paths.
 
     The series file is ``<path_stem without trailing digits>.pvd`` in the same folder
     (e.g. ``fluid_0003`` -> ``fluid.pvd``); it lists every frame this solver wrote
@@ -131,6 +132,8 @@ def write_frame(solver, path_stem: Path) -> list[Path]:
     vti = write_vti(path_stem.parent / (path_stem.name + ".vti"), solver.shape, solver.units.dx,
                     {"density": solver.density, "pressure": solver.pressure, "velocity": vel,
                      "solid": solver.solid})
+    if not series:
+        return [vti]
     base = re.sub(r"[_\-.]*\d+$", "", path_stem.name) or path_stem.name
     pvd = path_stem.parent / f"{base}.pvd"
     series = getattr(solver, "_output_series", None)

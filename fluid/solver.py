@@ -24,6 +24,8 @@ from .units import Units
 
 _log = logging.getLogger(__name__)
 
+_RAMP_BLOCK = 10  # steps per inlet-ramp update
+
 _RUNNERS = {
     ("D2Q9", False): _stream_collide.run_d2q9,
     ("D3Q19", False): _stream_collide.run_d3q19,
@@ -300,7 +302,9 @@ class LBMSolver:
         while n > 0:
             chunk = min(n, self.check_every - self._since_check)
             if self._ramps and any(self.time < bc.ramp_time for bc, _, _ in self._ramps):
-                chunk = min(chunk, 10)
+                # ramp blocks aligned on the step counter, so that a run split into
+                # different advance() calls takes bitwise the same steps
+                chunk = min(chunk, _RAMP_BLOCK - self.n_steps % _RAMP_BLOCK)
             self._run(chunk)
             n -= chunk
 
@@ -311,8 +315,10 @@ class LBMSolver:
     def _update_ramps(self) -> None:
         # the inlet velocity of the coming steps, evaluated at their mid time
         aux = self._links[7]
+        block = self.n_steps // _RAMP_BLOCK
+        t_mid = (block + 0.5) * _RAMP_BLOCK * self.fixed_dt
         for bc, rows, base in self._ramps:
-            aux[rows] = base * bc.ramp(self.time + 5.0 * self.fixed_dt)
+            aux[rows] = base * bc.ramp(t_mid)
 
     def _run(self, n: int) -> None:
         if self._ramps:
@@ -436,12 +442,14 @@ class LBMSolver:
         return out
 
     # ---- output ---------------------------------------------------------------------------------
-    def write_output(self, path_stem: Path) -> list[Path]:
-        """Write the current frame as VTK ImageData (``.vti``) and update a ``.pvd`` series.
+    def write_output(self, path_stem: Path, series: bool = False) -> list[Path]:
+        """Write the current frame as VTK ImageData ``<path_stem>.vti``.
 
         Cell data: density [kg/m^3], pressure [Pa], velocity [m/s] (3 components),
-        solid (uint8). See :mod:`fluid.output`.
+        solid (0/1). With ``series=True`` also add the frame to a ParaView ``.pvd``
+        collection next to it (for runs without :class:`coupling.Simulation`, which
+        writes its own). See :mod:`fluid.output`.
         """
         from .output import write_frame
 
-        return write_frame(self, Path(path_stem))
+        return write_frame(self, Path(path_stem), series=series)

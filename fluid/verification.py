@@ -281,21 +281,17 @@ CL_REF = 0.010618948146
 DP_REF = 0.11752016697
 
 
-def schaefer_turek(cells_per_diameter: int = 10, lattice_velocity: float = 0.05,
-                   collision: str = "trt", ramp_time: float = 6.0, t_end: float = 14.0):
-    """Schaefer & Turek (1996) 2D-1: channel 2.2 x 0.41 m, cylinder D = 0.1 m at
-    (0.2, 0.2), nu = 1e-3 m^2/s, rho = 1, parabolic inflow U_m = 0.3 m/s (Re = 20),
-    no-slip walls, pressure outlet.
+def schaefer_turek_solver(cells_per_diameter: int = 10, lattice_velocity: float = 0.05,
+                          collision: str = "trt", ramp_time: float = 6.0) -> LBMSolver:
+    """The Schaefer & Turek (1996) 2D-1 channel as an :class:`LBMSolver` (SI units).
 
-    The inflow ramps up over ``ramp_time`` (velocity inlet and pressure outlet reflect
-    sound, and sound is only damped by the physical viscosity); the coefficients are
-    averaged over the last period ``2 (L/(c+U) + L/(c-U))`` of the channel's
-    fundamental acoustic mode so that any remaining standing wave cancels.
-
-    Returns ``(cd, cl, dp, solver)`` with ``c = 2F/(rho Ubar^2 D)``, ``Ubar = 0.2``, and
-    ``dp = p(0.15, 0.2) - p(0.25, 0.2)`` from the fluid cells nearest to those points.
+    Channel 2.2 x 0.41 m, cylinder D = 0.1 m at (0.2, 0.2) (a staircase of solid
+    cells whose centres lie inside it), nu = 1e-3 m^2/s, rho = 1 kg/m^3, parabolic
+    inflow ``4 U_m y (H - y)/H^2`` with U_m = 0.3 m/s (Re = Ubar D/nu = 20), no-slip
+    walls, pressure outlet p = 0. ``dx = D / cells_per_diameter``; ``dt`` puts U_m at
+    ``lattice_velocity``. The inflow ramps up over ``ramp_time`` [s].
     """
-    H, L, D, nu, um, ubar = 0.41, 2.2, 0.1, 1e-3, 0.3, 0.2
+    H, L, D, nu, um = 0.41, 2.2, 0.1, 1e-3, 0.3
     dx = D / cells_per_diameter
     nx, ny = int(round(L / dx)), int(round(H / dx))
     with warnings.catch_warnings():
@@ -309,26 +305,56 @@ def schaefer_turek(cells_per_diameter: int = 10, lattice_velocity: float = 0.05,
         y = points[:, 1]
         return np.stack([4 * um * y * (H - y) / H**2, 0 * y], axis=1)
 
-    s = LBMSolver((nx, ny), units, nu, collision=collision, solid=solid, periodic=(False, False),
-                  boundaries={"x-": VelocityInlet(profile, ramp_time=ramp_time),
-                              "x+": PressureOutlet(0.0)})
-    cs = units.velocity_scale / math.sqrt(3)
-    period = 2 * (L / (cs + ubar) + L / (cs - ubar))
-    n_avg = int(round(period / units.dt))
-    s.advance(None, max(0, units.time_to_steps(t_end) - n_avg))
+    return LBMSolver((nx, ny), units, nu, collision=collision, solid=solid,
+                     periodic=(False, False),
+                     boundaries={"x-": VelocityInlet(profile, ramp_time=ramp_time),
+                                 "x+": PressureOutlet(0.0)})
+
+
+def acoustic_period(solver: LBMSolver, length: float = 2.2, speed: float = 0.2) -> float:
+    """Period [s] of the fundamental standing sound wave between a velocity inlet and a
+    pressure outlet ``length`` apart in a flow of mean ``speed``:
+    ``2 (L/(c+U) + L/(c-U))`` with the lattice sound speed ``c = dx/(dt sqrt 3)``."""
+    cs = solver.units.velocity_scale / math.sqrt(3)
+    return 2 * (length / (cs + speed) + length / (cs - speed))
+
+
+def cylinder_coefficients(solver: LBMSolver, n_avg: int = 1) -> tuple[float, float, float]:
+    """``(c_D, c_L, dp)`` of the 2D-1 cylinder: ``c = 2F/(rho Ubar^2 D)`` with the
+    momentum-exchange force (mean over ``n_avg`` further steps, which it takes),
+    ``dp = p(0.15, 0.2) - p(0.25, 0.2)`` [Pa] from the fluid cells nearest the
+    cylinder's front and back on the row through its centre."""
+    D, ubar = 0.1, 0.2
     force = np.zeros(2)
-    for _ in range(n_avg):
-        s.step()
-        force += s.boundary_force("solid")
+    for k in range(n_avg):
+        if k:
+            solver.step()
+        force += solver.boundary_force("solid")
     force /= n_avg
     scale = 2.0 / (ubar**2 * D)
-    p = s.pressure
+    dx = solver.units.dx
+    p = solver.pressure
     j = int(round(0.2 / dx - 0.5))
-    fluid_j = np.flatnonzero(~solid[:, j])
-    front = fluid_j[fluid_j < int(0.2 / dx)].max()
-    back = fluid_j[fluid_j > int(0.2 / dx)].min()
-    dp = p[front, j] - p[back, j]
-    return force[0] * scale, force[1] * scale, dp, s
+    fluid_i = np.flatnonzero(~solver.solid[:, j])
+    front = fluid_i[fluid_i < int(0.2 / dx)].max()
+    back = fluid_i[fluid_i > int(0.2 / dx)].min()
+    return float(force[0] * scale), float(force[1] * scale), float(p[front, j] - p[back, j])
+
+
+def schaefer_turek(cells_per_diameter: int = 10, lattice_velocity: float = 0.05,
+                   collision: str = "trt", ramp_time: float = 6.0, t_end: float = 14.0):
+    """Run 2D-1 to ``t_end`` [s] and return ``(c_D, c_L, dp, solver)``.
+
+    The inflow ramps up over ``ramp_time`` (velocity inlet and pressure outlet reflect
+    sound, and sound is damped only by the physical viscosity); the coefficients are
+    averaged over the last period of the channel's fundamental acoustic mode
+    (:func:`acoustic_period`), so that a remaining standing wave cancels.
+    """
+    s = schaefer_turek_solver(cells_per_diameter, lattice_velocity, collision, ramp_time)
+    n_avg = int(round(acoustic_period(s) / s.units.dt))
+    s.advance(None, max(0, s.units.time_to_steps(t_end) - n_avg + 1))
+    cd, cl, dp = cylinder_coefficients(s, n_avg)
+    return cd, cl, dp, s
 
 
 def case_cylinder(resolutions=(10, 20), lattice_velocity: float = 0.05) -> list[dict]:

@@ -10,9 +10,10 @@ def test_vti_series_round_trip(tmp_path):
     solid = np.zeros((5, 4), bool)
     solid[2, 1] = True
     s = LBMSolver((5, 4), SI, 1e-6, solid=solid, body_force=(3.0, 0.0))
-    files = s.write_output(tmp_path / "fluid_0000")
+    files = s.write_output(tmp_path / "fluid_0000", series=True)
     s.advance(None, 3)
-    files += s.write_output(tmp_path / "fluid_0001")
+    files += s.write_output(tmp_path / "fluid_0001", series=True)
+    assert s.write_output(tmp_path / "single") == [tmp_path / "single.vti"]
     assert (tmp_path / "fluid.pvd").exists() and files[0].suffix == ".vti"
     assert read_pvd(tmp_path / "fluid.pvd") == [(0.0, "fluid_0000.vti"),
                                                  (s.time, "fluid_0001.vti")]
