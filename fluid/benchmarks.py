@@ -49,7 +49,7 @@ def triad_bandwidth(n: int = 2**25, repeats: int = 5) -> float:
 
 
 def lbm_throughput(shape, stencil: str, threads: int, n_steps: int = 10,
-                   repeats: int = 5, name: str | None = None) -> dict:
+                   repeats: int = 5, name: str | None = None, triad_n: int = 2**25) -> dict:
     """MLUPS of a periodic TRT box of ``shape`` cells with ``threads`` Numba threads."""
     numba.set_num_threads(int(threads))
     units = Units.from_dt(1.0, 1.0, 1.0)
@@ -69,7 +69,7 @@ def lbm_throughput(shape, stencil: str, threads: int, n_steps: int = 10,
     solver_bytes = sum(a.nbytes for a in (*s._f, s._rho, s._u, s._force))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     del s
-    bw = triad_bandwidth()
+    bw = triad_bandwidth(triad_n)
     return {
         "name": name or f"{stencil.lower()}_trt_periodic_{'x'.join(map(str, shape))}",
         "threads": int(threads),
