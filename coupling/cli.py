@@ -146,13 +146,19 @@ def _cmd_run(args) -> int:
         key, _, value = item.partition("=")
         params[key] = json.loads(value) if value else True
     sim = build_scene(args.scene, **params)
-    sim.run(
-        t_end=args.t_end,
-        output=args.output,
-        output_every=args.output_every,
-        checkpoint_every=args.checkpoint_every,
-        progress=not args.quiet,
-    )
+    try:
+        result = sim.run(
+            t_end=args.t_end,
+            output=args.output,
+            output_every=args.output_every,
+            checkpoint_every=args.checkpoint_every,
+            progress=not args.quiet,
+        )
+    except KeyboardInterrupt as exc:  # Simulation.run wrote a checkpoint first
+        logging.warning("%s", exc)
+        return 130
+    logging.info("%s: t = %.6g s after %d steps in %.3g s; output in %s", args.scene,
+                 result.time, result.steps_taken, result.wall_time_s, result.output)
     return 0
 
 

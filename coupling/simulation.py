@@ -854,4 +854,4 @@ def _progress_bar(enabled: bool, total: float):
 
     return tqdm(total=total, unit="s", unit_scale=False, dynamic_ncols=True,
                 bar_format="{l_bar}{bar}| {n:.4g}/{total:.4g} s simulated "
-                           "[{elapsed}<{remaining}, {postfix}]")
+                           "[{elapsed}<{remaining}{postfix}]")

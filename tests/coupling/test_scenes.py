@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -76,3 +77,68 @@ def test_grainlab_run_settle_command(tmp_path):
                  "--output", str(tmp_path), "--quiet"])
     assert code == 0
     assert (tmp_path / "dem.pvd").is_file() and (tmp_path / "energies.png").is_file()
+
+
+def _readme_snippet() -> str:
+    text = (Path(__file__).resolve().parents[2] / "docs" / "coupling.md").read_text()
+    section = text.split("## README snippet", 1)[1]
+    return section.split("```python", 1)[1].split("```", 1)[0]
+
+
+def test_readme_snippet_runs_and_settles(tmp_path, monkeypatch):
+    code = _readme_snippet()
+    assert 10 <= len(code.strip().splitlines()) <= 20
+    monkeypatch.chdir(tmp_path)
+    namespace: dict = {}
+    exec(compile(code, "docs/coupling.md", "exec"), namespace)
+    solver = namespace["solver"]
+    weight = float(solver.particles.masses.sum()) * GRAVITY
+    assert -solver.diagnostics()["wall0_force_z"] == pytest.approx(weight, rel=0.02)
+    assert (tmp_path / "settle_out" / "dem.pvd").is_file()
+    assert len(list((tmp_path / "settle_out").glob("checkpoint_*.npz"))) == 2  # t = 0.1, 0.2
+
+
+INTERRUPTING_SCENE = """
+import numpy as np
+from coupling import Simulation
+
+
+class Interrupting:
+    \"\"\"A protocol solver whose fourth step is interrupted (Ctrl-C arriving mid-step).\"\"\"
+
+    time, fixed_dt = 0.0, None
+
+    def __init__(self):
+        self.n = 0
+
+    def stable_dt(self):
+        return 0.1
+
+    def step(self, dt):
+        if self.n == 3:
+            raise KeyboardInterrupt
+        self.n += 1
+        self.time += dt
+
+    def state(self):
+        return {"n": np.array(self.n), "time": np.array(self.time)}
+
+    def load_state(self, st):
+        self.n, self.time = int(st["n"]), float(st["time"])
+
+    def diagnostics(self):
+        return {"n": float(self.n)}
+
+
+def build(**params):
+    return Simulation(dem=Interrupting(), run_defaults={"t_end": 1.0, "output_every": 0.2})
+"""
+
+
+def test_grainlab_run_returns_130_after_checkpoint_on_ctrl_c(tmp_path):
+    scene = tmp_path / "scene.py"
+    scene.write_text(INTERRUPTING_SCENE)
+    code = main(["run", str(scene), "--output", str(tmp_path / "out"), "--quiet"])
+    assert code == 130
+    ckpt = np.load(tmp_path / "out" / "checkpoint_000000002.npz")  # the last frame
+    assert int(ckpt["dem/n"]) == 2 and int(ckpt["scheduler/step"]) == 2
