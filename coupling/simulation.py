@@ -326,6 +326,7 @@ class Simulation:
         self._step = 0
         self._plan: StepPlan | None = None
         self._frames: list[dict] = []
+        self._frames_dir: Path | None = None  # the folder the frames on record are in
         self._consistent = True
         self._dt_warned: set = set()
         self.last_good: dict[str, np.ndarray] | None = None
@@ -515,6 +516,7 @@ class Simulation:
             raise CheckpointError(f"{path.name} holds solvers {names}; this Simulation has "
                                   f"{list(self.solvers)}: build it with the same solvers")
         self._restore(flat)
+        self._frames_dir = path.parent.resolve()
         _log.info("restarted from %s at step %d, t = %.6g s", path, self._step, self.time)
 
     def _restore(self, flat: dict[str, np.ndarray]) -> None:
@@ -674,7 +676,8 @@ class Simulation:
         restart : str or Path, optional
             A checkpoint to :meth:`load_checkpoint` first.
         callback : callable, optional
-            ``callback(simulation)`` after every output frame.
+            ``callback(simulation)`` after every output frame written after the
+            first step (not after the frame of the starting state).
 
         Returns
         -------
@@ -729,6 +732,9 @@ class Simulation:
                                  "output=FOLDER")
         if out is not None:
             out.mkdir(parents=True, exist_ok=True)
+            if self._frames_dir != out.resolve():  # a new folder starts a new series
+                self._frames = []
+                self._frames_dir = out.resolve()
             if k_out is None:
                 k_out = max(1, math.ceil(n_total / 20))
         n_end = self._step + n_total

@@ -382,3 +382,15 @@ def test_stub_failure_is_reported_with_last_good_state_in_memory():
     with pytest.raises(dem.SimulationDiverged, match="Simulation.last_good"):
         sim.run(n_steps=100, progress=False)
     assert int(sim.last_good["scheduler/step"]) == 0
+
+
+def test_second_run_continues_the_series_and_a_new_folder_starts_one(tmp_path):
+    sim = Simulation(dem=Stub(stable=1e-3))
+    sim.run(n_steps=20, output=tmp_path / "a", output_every_steps=10, progress=False)
+    sim.run(n_steps=20, output=tmp_path / "a", output_every_steps=10, progress=False)
+    steps = [int(r["step"]) for r in _read_csv(tmp_path / "a" / "diagnostics.csv")]
+    assert steps == [0, 10, 20, 30, 40]
+    assert not (tmp_path / "a" / "dem.pvd").exists()  # the stub has no write_output
+    sim.run(n_steps=10, output=tmp_path / "b", output_every_steps=10, progress=False)
+    steps = [int(r["step"]) for r in _read_csv(tmp_path / "b" / "diagnostics.csv")]
+    assert steps == [40, 50]
