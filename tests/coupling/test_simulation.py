@@ -219,9 +219,9 @@ def test_budget_sums_the_solvers():
 def _dem_solver(n=40):
     mat = dem.Material(2500.0, 1e7, 0.25, 0.5, 0.4, name="glass")
     r = 1e-3
-    lo, hi = (0.0, 0.0, 1.5e-3), (8.80001e-3, 8.80001e-3, 20e-3)
+    lo, hi = (0.0, 0.0, 0.0), (8.80001e-3, 8.80001e-3, 10e-3)  # 4 x 4 x 4 sites
     pos = lattice_with_jitter(lo, hi, r, n=n, seed=3)
-    vel = np.random.default_rng(1).normal(scale=0.05, size=(n, 3))
+    vel = np.random.default_rng(1).normal(scale=0.2, size=(n, 3))
     particles = dem.Particles(pos, np.full(n, r), mat, velocities=vel)
     return dem.DemSolver(particles, dem.HertzMindlin(),
                          walls=[dem.PlaneWall((0, 0, 0), (0, 0, 1), mat)],
@@ -281,6 +281,7 @@ def test_restart_reproduces_the_uninterrupted_run_bitwise(tmp_path):
     res = first.run(t_end=T_END / 2, output=tmp_path / "b", output_every=T_END / 4,
                     checkpoint_every=T_END / 2, progress=False, dt=DT)
     assert res.step == 1250
+    half = first.solvers["dem"].diagnostics()["dissipated_tangential"]
     resumed = _dem_solver()
     sim = Simulation(dem=resumed)
     sim.run(t_end=T_END, output=tmp_path / "b", output_every=T_END / 4, restart=res.checkpoint,
@@ -290,6 +291,8 @@ def test_restart_reproduces_the_uninterrupted_run_bitwise(tmp_path):
     for name in ("positions", "velocities", "angular_velocities", "forces"):
         assert np.array_equal(getattr(resumed.particles, name), getattr(direct.particles, name))
     assert resumed.diagnostics() == direct.diagnostics()
+    # frictional contacts (tangential history) before and after the checkpoint
+    assert direct.diagnostics()["dissipated_tangential"] > 1.1 * half > 0
     # the output series continues as if uninterrupted
     assert _read_pvd(tmp_path / "a" / "dem.pvd") == _read_pvd(tmp_path / "b" / "dem.pvd")
     assert _read_csv(tmp_path / "a" / "diagnostics.csv") == \
