@@ -6,6 +6,7 @@ import logging
 import math
 from pathlib import Path
 
+import numba
 import numpy as np
 
 from . import _kernels, _stream_collide
@@ -25,6 +26,7 @@ from .units import Units
 _log = logging.getLogger(__name__)
 
 _RAMP_BLOCK = 10  # steps per inlet-ramp update
+_SERIAL_BELOW = 2**18  # population values (q x cells) below which one thread is used
 
 _RUNNERS = {
     ("D2Q9", False): _stream_collide.run_d2q9,
@@ -329,9 +331,21 @@ class LBMSolver:
         fscale = 1.0 / self.units.force_density_scale
         u = [self._u[k] for k in range(self.dim)]
         runner = _RUNNERS[self.stencil.name, self._use_field]
-        runner(a, b, n, self._solid_cells, self._force, self._rho, *u, self._omega_p,
-               self._omega_m, *[float(x) for x in g], fscale, self._links, self._link_buf,
-               self._cw)
+        args = (a, b, n, self._solid_cells, self._force, self._rho, *u, self._omega_p,
+                self._omega_m, *[float(x) for x in g], fscale, self._links, self._link_buf,
+                self._cw)
+        if a.size < _SERIAL_BELOW:
+            # small grids: waking the thread pool every step costs more than the step
+            # (measured 12 us/step on 1 thread vs 110-160 us on 2 for 10 cells);
+            # results are bitwise the same for any thread count
+            threads = numba.get_num_threads()
+            numba.set_num_threads(1)
+            try:
+                runner(*args)
+            finally:
+                numba.set_num_threads(threads)
+        else:
+            runner(*args)
         if self._solid_cells.size:
             self._rho[self._solid] = 1.0
             self._u[:, self._solid] = 0.0

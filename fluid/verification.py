@@ -61,7 +61,7 @@ def poiseuille_profile(tau: float, collision: str, magic: float = 3 / 16, height
     s = LBMSolver((1, height), LATTICE, nu, collision=collision, magic=magic,
                   periodic=(True, False), body_force=(force, 0.0), check_every=5000)
     if n_steps is None:
-        n_steps = int(15 * height**2 / nu) + 100
+        n_steps = int(4 * height**2 / nu) + 100  # slowest mode ~ exp(-pi^2 nu t/H^2)
     s.advance(None, n_steps)
     y = np.arange(height) + 0.5
     return s.velocity[0, :, 0], force / (2 * nu) * y * (height - y), nu
@@ -112,7 +112,7 @@ def case_poiseuille_pressure(tau: float = 0.8, height: int = 10, length: int = 4
     s = LBMSolver((length, height), LATTICE, nu, collision="trt",
                   boundaries={"x-": PressureOutlet(p_in), "x+": PressureOutlet(0.0)},
                   periodic=(False, False), check_every=2000)
-    s.advance(None, int(20 * height**2 / nu))
+    s.advance(None, int(6 * height**2 / nu))
     wall = time.perf_counter() - t0
     p = s.pressure.mean(axis=1)
     i1, i2 = length // 4, 3 * length // 4
@@ -139,7 +139,7 @@ def case_couette(taus=(0.6, 0.8, 1.5), height: int = 10, wall_speed: float = 0.0
             nu = (tau - 0.5) / 3
             s = LBMSolver((1, height), LATTICE, nu, collision=coll, periodic=(True, False),
                           boundaries={"y+": MovingWall((wall_speed, 0.0))}, check_every=5000)
-            s.advance(None, int(15 * height**2 / nu))
+            s.advance(None, int(4 * height**2 / nu) + 100)
             y = np.arange(height) + 0.5
             err = np.abs(s.velocity[0, :, 0] - wall_speed * y / height).max() / wall_speed
             out.append(_record("couette", f"max |u-u_exact|/u_wall, {coll.upper()} tau={tau}",
@@ -156,7 +156,7 @@ def case_momentum_balance(tau: float = 0.8, height: int = 10, force: float = 1e-
     nx = 4
     s = LBMSolver((nx, height), LATTICE, nu, collision="trt", periodic=(True, False),
                   body_force=(force, 0.0), check_every=5000)
-    s.advance(None, int(15 * height**2 / nu))
+    s.advance(None, int(4 * height**2 / nu) + 100)
     wall = s.boundary_force("y-")[0] + s.boundary_force("y+")[0]
     return [_record("momentum_balance", "wall friction / (body force x volume)", wall,
                     force * nx * height, 1e-9, time.perf_counter() - t0,

@@ -14,10 +14,9 @@ LAT = Units.from_dt(1.0, 1.0, 1.0)
 SI = Units.from_viscosity(dx=1e-3, viscosity=1e-6, density=1000.0, tau=0.8)
 
 
-def _cylinder_solver():
-    nx, ny = 40, 16
+def _cylinder_solver(nx=40, ny=16):
     x, y = np.meshgrid(np.arange(nx) + 0.5, np.arange(ny) + 0.5, indexing="ij")
-    solid = (x - 10) ** 2 + (y - 8) ** 2 < 9
+    solid = (x - 10) ** 2 + (y - ny / 2) ** 2 < 9
     prof = lambda p: np.stack([0.04 * 4 * p[:, 1] * (ny - p[:, 1]) / ny**2, 0 * p[:, 1]], 1)  # noqa: E731
     s = LBMSolver((nx, ny), LAT, 0.02, solid=solid, periodic=(False, False),
                   boundaries={"x-": VelocityInlet(prof), "x+": PressureOutlet()})
@@ -92,7 +91,8 @@ def test_one_and_two_threads_bitwise():
     out = []
     for n in (1, 2):
         numba.set_num_threads(n)
-        s = _cylinder_solver()
+        s = _cylinder_solver(64, 520)  # above the serial threshold of the solver
+        assert s._f[0].size > 2**18
         s.advance(None, 60)
         out.append((s.state()["f"], s.boundary_force("solid")))
     numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
