@@ -375,7 +375,7 @@ class LBMSolver:
                f"(centre {pos} m) has {what}. Likely cause: tau={self.tau:.5g} too close to "
                "0.5, a velocity or force too large for dt, or an unstable boundary; reduce "
                "dt (smaller lattice velocity) or refine dx")
-        _log.error(msg)
+        _log.debug(msg)
         raise DivergenceError(msg, idx, self.time, self.n_steps)
 
     # ---- forces on boundaries -----------------------------------------------------------------
