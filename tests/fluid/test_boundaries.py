@@ -101,3 +101,20 @@ def test_inlet_ramp_is_smooth():
     assert bc.ramp(0.0) == 0.0
     assert bc.ramp(1.0) == pytest.approx(0.5)
     assert bc.ramp(5.0) == 1.0
+
+
+@pytest.mark.parametrize("stencil", ["D3Q19", "D3Q27"])
+def test_3d_plane_poiseuille_trt_exact(stencil):
+    """Plates at y = 0, H (periodic x, z): the TRT 3/16 profile is exact in 3D too, and the
+    moving-wall Couette profile as well."""
+    h, nu, g = 8, 0.1, 1e-6
+    s = LBMSolver((1, h, 2), LAT, nu, stencil=stencil, periodic=(True, False, True),
+                  body_force=(g, 0.0, 0.0))
+    s.advance(None, int(4 * h * h / nu) + 100)
+    y = np.arange(h) + 0.5
+    exact = g / (2 * nu) * y * (h - y)
+    assert np.abs(s.velocity[0, :, 0, 0] - exact).max() / exact.max() < 1e-10
+    c = LBMSolver((1, h, 2), LAT, nu, stencil=stencil, periodic=(True, False, True),
+                  boundaries={"y+": MovingWall((0.0, 0.0, 0.01))})
+    c.advance(None, int(4 * h * h / nu) + 100)
+    assert np.abs(c.velocity[0, :, 1, 2] - 0.01 * y / h).max() < 1e-12
