@@ -139,6 +139,11 @@ def _cmd_bench(args) -> int:
 
 
 def _cmd_run(args) -> int:
+    # OpenMP threads that spin while waiting made a 2-thread DEM step 56x slower than a
+    # 1-thread one on 2 cores shared with other work (measured; 4096 vs 73 steps/s with
+    # PASSIVE, 3000 particles). Set before the solvers load the OpenMP runtime; an explicit
+    # OMP_WAIT_POLICY wins.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     from coupling.scenes import build_scene
 
     params = {}

@@ -28,7 +28,7 @@ GRAVITY = 9.81  # [m/s^2]
 
 def build(n_particles: int = 3000, radius: float = 1e-3, youngs_modulus: float = 5e6,
           restitution: float = 0.5, friction: float = 0.5, drop_height: float | None = None,
-          t_end: float = 0.25, output_every: float | None = None, seed: int = 0,
+          t_end: float = 0.2, output_every: float | None = None, seed: int = 0,
           plot: bool = True):
     """Build the settling scene.
 
