@@ -136,3 +136,17 @@ def test_fields_shapes_and_cell_centres():
     c = s.cell_centres()
     assert c[1, 2, 3] == pytest.approx(np.array([1.5, 2.5, 3.5]) * SI.dx)
     assert math.isclose(s.time, SI.dt)
+
+
+def test_split_advance_is_bitwise_with_inlet_ramp():
+    """advance(a) + advance(b) == advance(a + b), also while a velocity inlet ramps up
+    (the scheduler's restart relies on it)."""
+    from fluid.verification import schaefer_turek_solver
+
+    one = schaefer_turek_solver(4, ramp_time=1.0)
+    two = schaefer_turek_solver(4, ramp_time=1.0)
+    one.advance(None, 57)
+    two.advance(None, 23)
+    two.step()
+    two.advance(None, 33)
+    assert np.array_equal(one.state()["f"], two.state()["f"])
