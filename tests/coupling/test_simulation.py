@@ -397,3 +397,37 @@ def test_second_run_continues_the_series_and_a_new_folder_starts_one(tmp_path):
     sim.run(n_steps=10, output=tmp_path / "b", output_every_steps=10, progress=False)
     steps = [int(r["step"]) for r in _read_csv(tmp_path / "b" / "diagnostics.csv")]
     assert steps == [40, 50]
+
+
+class StatefulPasser(ForcePasser):
+    """A ForcePasser whose pending impulse goes into checkpoints."""
+
+    def state(self):
+        return self.avg.state()
+
+    def load_state(self, st):
+        self.avg.load_state(st)
+
+
+def _coupled():
+    fine = Stub(stable=3e-4, force=lambda t: 2.0 + math.sin(900.0 * t))
+    coarse = Stub(fixed=1e-3)
+    return Simulation(dem=fine, fluid=coarse,
+                      couplers=[StatefulPasser(fine, coarse, "dem", "fluid")]), fine, coarse
+
+
+def test_coupled_restart_restores_coupler_state_bitwise(tmp_path):
+    sim, fine, coarse = _coupled()
+    sim.run(n_steps=30, progress=False)
+    half, _, _ = _coupled()
+    res = half.run(n_steps=13, output=tmp_path, checkpoint_every_steps=13, progress=False)
+    assert res.checkpoint.name == "checkpoint_000000013.npz"
+    again, fine2, coarse2 = _coupled()
+    again.run(n_steps=17, restart=res.checkpoint, progress=False)
+    assert again.step == 30 and fine2.time == fine.time
+    assert (fine2.x, fine2.v, coarse2.x, coarse2.v) == (fine.x, fine.v, coarse.x, coarse.v)
+    # without the coupler's pending impulse the coarse solver would drift off
+    lost, _, coarse3 = _coupled()
+    lost.couplers[0].load_state = lambda st: None
+    lost.run(n_steps=17, restart=res.checkpoint, progress=False)
+    assert coarse3.v != coarse.v
