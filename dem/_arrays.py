@@ -84,3 +84,22 @@ class DomainArrays(NamedTuple):
     length: np.ndarray
     half: np.ndarray
     periodic: np.ndarray
+
+
+class ParallelBuffers(NamedTuple):
+    """Work arrays of the parallel force path (empty when it is not used).
+
+    t_start : (n + 1,) int64 and t_entry : (capacity,) int64 -- the transposed
+    pair list (for each particle, the entries that name it as partner, in
+    increasing row order); cursor : (n,) int64 work array; ef, et :
+    (capacity, 3) float64 force and torque each entry gives its partner [N],
+    [N m]; row_f, row_t : (n, 3) float64 each row's own sum.
+    """
+
+    t_start: np.ndarray
+    t_entry: np.ndarray
+    cursor: np.ndarray
+    ef: np.ndarray
+    et: np.ndarray
+    row_f: np.ndarray
+    row_t: np.ndarray

@@ -84,8 +84,11 @@ def _axis_range(nc, periodic):
 
 @njit(**HOT)
 def _scan_row(i, x, radius, fixed, length, half, periodic, ncell, cell_of, cell_start,
-              cell_order, skin, nbr, offset, fill):
-    """Count (``fill`` False) or write the partners j > i of particle i."""
+              cell_order, skin, out, limit):
+    """Write the partners j > i of particle i into ``out[i, :limit]``; return their count.
+
+    The count may exceed ``limit`` (then the caller retries with a wider ``out``).
+    """
     c = cell_of[i]
     cz = c % ncell[2]
     cy = (c // ncell[2]) % ncell[1]
@@ -142,44 +145,55 @@ def _scan_row(i, x, radius, fixed, length, half, periodic, ncell, cell_of, cell_
                             d2 += length[2]
                     cut = ri + radius[j] + skin
                     if d0 * d0 + d1 * d1 + d2 * d2 < cut * cut:
-                        if fill:
-                            nbr[offset + count] = j
+                        if count < limit:
+                            out[i, count] = j
                         count += 1
     return count
 
 
 @njit(**PARALLEL)
-def build_pair_list(x, radius, fixed, length, half, periodic, ncell, cell_of, cell_start,
-                    cell_order, skin, start, nbr):
-    """Build the half Verlet list (CSR, rows sorted ascending).
+def scan_pairs(x, radius, fixed, length, half, periodic, ncell, cell_of, cell_start, cell_order,
+               skin, wide, counts):
+    """One pass of the cell search: partners j > i of every i into ``wide[i]``.
 
-    Returns the number of entries; if it exceeds ``nbr.size`` nothing is
-    written beyond the counts in ``start`` and the caller must grow ``nbr``
-    and call again.
+    Returns the longest row; if it exceeds ``wide.shape[1]`` the rows are
+    truncated and the caller must widen ``wide`` and scan again.
     """
     n = x.shape[0]
+    limit = wide.shape[1]
+    longest = 0
     for i in prange(n):
-        start[i + 1] = _scan_row(i, x, radius, fixed, length, half, periodic, ncell, cell_of,
-                                 cell_start, cell_order, skin, nbr, 0, False)
+        c = _scan_row(i, x, radius, fixed, length, half, periodic, ncell, cell_of, cell_start,
+                      cell_order, skin, wide, limit)
+        counts[i] = c
+        longest = max(longest, c)
+    return longest
+
+
+@njit(**HOT)
+def pair_offsets(counts, start):
+    """CSR offsets from row counts; returns the number of entries."""
+    n = counts.size
     start[0] = 0
     for i in range(n):
-        start[i + 1] += start[i]
-    total = start[n]
-    if total > nbr.size:
-        return total
-    for i in prange(n):
+        start[i + 1] = start[i] + counts[i]
+    return start[n]
+
+
+@njit(**PARALLEL)
+def compact_pairs(wide, counts, start, nbr):
+    """Copy each row of ``wide`` into the CSR list ``nbr``, sorted ascending."""
+    for i in prange(counts.size):
         a = start[i]
-        _scan_row(i, x, radius, fixed, length, half, periodic, ncell, cell_of, cell_start,
-                  cell_order, skin, nbr, a, True)
-        # insertion sort: rows are short
-        for p in range(a + 1, start[i + 1]):
-            v = nbr[p]
-            q = p - 1
-            while q >= a and nbr[q] > v:
-                nbr[q + 1] = nbr[q]
-                q -= 1
-            nbr[q + 1] = v
-    return total
+        m = counts[i]
+        for q in range(m):
+            v = wide[i, q]
+            p = a + q - 1
+            # insertion sort while copying: rows are short
+            while p >= a and nbr[p] > v:
+                nbr[p + 1] = nbr[p]
+                p -= 1
+            nbr[p + 1] = v
 
 
 @njit(**HOT)
@@ -280,3 +294,20 @@ def restore_history(start, cols, hist, roll, old_i, old_j, old_h, old_r, count, 
                                 roll[k, a] = old_r[c, a]
                         break
         lo = hi
+
+
+@njit(**HOT)
+def build_transposed(start, nbr, t_start, t_entry, cursor):
+    """For every particle j, the list entries whose partner is j, in increasing row order."""
+    n = start.size - 1
+    t_start[:] = 0
+    for k in range(start[n]):
+        t_start[nbr[k] + 1] += 1
+    for j in range(n):
+        t_start[j + 1] += t_start[j]
+        cursor[j] = t_start[j]
+    for i in range(n):
+        for k in range(start[i], start[i + 1]):
+            j = nbr[k]
+            t_entry[cursor[j]] = k
+            cursor[j] += 1

@@ -31,9 +31,86 @@ def _flag(status, code, a, b):
         status[2] = b
 
 
+@njit(inline="always", **HOT)
+def _min_image(d, periodic, half, length):
+    if periodic:
+        if d > half:
+            return d - length
+        if d < -half:
+            return d + length
+    return d
+
+
+_ZERO12 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+# inlined at the IR level: a call would pass the array groups by value and update
+# the reference count of every array in them, per list entry
+@njit(inline="always", **HOT)
+def _pair_contact(x, v, w, radius, mass, material, nbr, hist, roll, box, flags, params, i, k,
+                  dt, update, max_overlap, status):
+    """Contact of list entry ``k`` (row ``i``): ``(touching, result of contact_force)``.
+
+    ``box`` = (periodic x, y, z, half lengths x, y, z, lengths x, y, z), loaded
+    once by the caller so the compiler can keep them in registers. Arrays are
+    passed one by one: writes through a NamedTuple inside ``prange`` are lost.
+    """
+    j = nbr[k]
+    d0 = _min_image(x[i, 0] - x[j, 0], box[0], box[3], box[6])
+    d1 = _min_image(x[i, 1] - x[j, 1], box[1], box[4], box[7])
+    d2 = _min_image(x[i, 2] - x[j, 2], box[2], box[5], box[8])
+    ri = radius[i]
+    rj = radius[j]
+    rsum = ri + rj
+    rsq = d0 * d0 + d1 * d1 + d2 * d2
+    if rsq >= rsum * rsum:
+        if update:
+            hist[k, 0] = 0.0
+            hist[k, 1] = 0.0
+            hist[k, 2] = 0.0
+            if roll.shape[0] > 0:
+                roll[k, 0] = 0.0
+                roll[k, 1] = 0.0
+                roll[k, 2] = 0.0
+        return False, _ZERO12
+    r = math.sqrt(rsq)
+    rinv = 1.0 / r
+    delta = rsum - r
+    if delta > max_overlap * min(ri, rj):
+        _flag(status, OVERLAP, i, j)
+    mi = mass[i]
+    mj = mass[j]
+    i_roll = 0.0
+    if roll.shape[0] > 0:
+        ii = mi * ri * ri * 1.4
+        ij = mj * rj * rj * 1.4
+        i_roll = ii * ij / (ii + ij)
+    res = contact_force(
+        flags, params[material[i], material[j]], d0 * rinv, d1 * rinv, d2 * rinv, delta,
+        ri * rj / rsum, mi * mj / (mi + mj), i_roll, ri - 0.5 * delta, rj - 0.5 * delta,
+        v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
+        (w[i, 0], w[i, 1], w[i, 2]), (w[j, 0], w[j, 1], w[j, 2]), hist, roll, k, dt,
+        update,
+    )
+    return True, res
+
+
+@njit(**HOT)
+def _box(dom):
+    return (dom.periodic[0], dom.periodic[1], dom.periodic[2], dom.half[0], dom.half[1],
+            dom.half[2], dom.length[0], dom.length[1], dom.length[2])
+
+
 @njit(**HOT)
 def pair_forces(p, nl, dom, flags, params, dt, update, max_overlap, status):
-    """Add particle-particle contact forces and torques to ``p.f``, ``p.t`` (serial scatter)."""
+    """Add particle-particle contact forces and torques to ``p.f``, ``p.t`` (serial scatter).
+
+    Particle j receives the contributions of the rows i < j in increasing i,
+    then its own row's sum: the order :func:`pair_forces_parallel` reproduces.
+    The loop body is written out rather than calling :func:`_pair_contact`:
+    with the helper this serial loop ran 10x slower (Numba 0.68, measured on
+    the chute), while inside ``prange`` the helper costs nothing.
+    """
     x = p.x
     v = p.v
     w = p.w
@@ -152,6 +229,98 @@ def pair_forces(p, nl, dom, flags, params, dt, update, max_overlap, status):
             p.acc[i, 2] += dr
 
 
+@njit(**PARALLEL)
+def pair_forces_parallel(p, nl, tl, dom, flags, params, dt, update, max_overlap, status, ef,
+                         et, row_f, row_t):  # tl: ParallelBuffers (t_start, t_entry)
+    """The same forces as :func:`pair_forces`, in parallel and bitwise identical.
+
+    Rows are computed in parallel; each entry stores what its partner j
+    receives (``ef``: force, ``et``: torque); each particle then gathers its
+    entries through the transposed list ``tl`` (``tl.start``, ``tl.entry``:
+    the entries whose partner is j, in increasing row order) and adds its own
+    row's sum last -- the summation order of the serial scatter.
+    """
+    f = p.f
+    t = p.t
+    acc = p.acc
+    x = p.x
+    v = p.v
+    w = p.w
+    radius = p.radius
+    mass = p.mass
+    material = p.material
+    start = nl.start
+    nbr = nl.nbr
+    hist = nl.hist
+    roll = nl.roll
+    box = _box(dom)
+    n = x.shape[0]
+    for i in prange(n):
+        fx = 0.0
+        fy = 0.0
+        fz = 0.0
+        tx = 0.0
+        ty = 0.0
+        tz = 0.0
+        dn = 0.0
+        dtt = 0.0
+        dr = 0.0
+        for k in range(start[i], start[i + 1]):
+            touching, res = _pair_contact(x, v, w, radius, mass, material, nbr, hist, roll, box,
+                                          flags, params, i, k, dt, update, max_overlap, status)
+            ef[k, 0] = -res[0]
+            ef[k, 1] = -res[1]
+            ef[k, 2] = -res[2]
+            et[k, 0] = res[6]
+            et[k, 1] = res[7]
+            et[k, 2] = res[8]
+            if touching:
+                fx += res[0]
+                fy += res[1]
+                fz += res[2]
+                tx += res[3]
+                ty += res[4]
+                tz += res[5]
+                dn += res[9]
+                dtt += res[10]
+                dr += res[11]
+        row_f[i, 0] = fx
+        row_f[i, 1] = fy
+        row_f[i, 2] = fz
+        row_t[i, 0] = tx
+        row_t[i, 1] = ty
+        row_t[i, 2] = tz
+        if update:
+            acc[i, 0] += dn
+            acc[i, 1] += dtt
+            acc[i, 2] += dr
+    t_start = tl.t_start
+    t_entry = tl.t_entry
+    for j in prange(n):
+        gx = f[j, 0]
+        gy = f[j, 1]
+        gz = f[j, 2]
+        hx = t[j, 0]
+        hy = t[j, 1]
+        hz = t[j, 2]
+        for q in range(t_start[j], t_start[j + 1]):
+            k = t_entry[q]
+            if ef[k, 0] != 0.0 or ef[k, 1] != 0.0 or ef[k, 2] != 0.0 or et[k, 0] != 0.0 \
+                    or et[k, 1] != 0.0 or et[k, 2] != 0.0:
+                gx += ef[k, 0]
+                gy += ef[k, 1]
+                gz += ef[k, 2]
+                hx += et[k, 0]
+                hy += et[k, 1]
+                hz += et[k, 2]
+        f[j, 0] = gx + row_f[j, 0]
+        f[j, 1] = gy + row_f[j, 1]
+        f[j, 2] = gz + row_f[j, 2]
+        t[j, 0] = hx + row_t[j, 0]
+        t[j, 1] = hy + row_t[j, 1]
+        t[j, 2] = hz + row_t[j, 2]
+
+
 @njit(**HOT)
 def plane_wall_forces(p, wl, walls, flags, params, dt, update, max_overlap, status):
     """Add particle-plane contact forces; accumulate wall force, torque and work."""
@@ -259,10 +428,19 @@ def _body_forces(p, gravity):
 
 @njit(**HOT)
 def compute_forces(p, nl, wl, walls, dom, flags, params, gravity, dt, update, max_overlap,
-                   status):
-    """All forces and torques at the current positions and velocities."""
+                   status, par, use_parallel):
+    """All forces and torques at the current positions and velocities.
+
+    ``use_parallel`` selects :func:`pair_forces_parallel` (buffers ``par``,
+    transposed list up to date) instead of the serial scatter; both give
+    bitwise identical results.
+    """
     _zero_forces(p, walls)
-    pair_forces(p, nl, dom, flags, params, dt, update, max_overlap, status)
+    if use_parallel:
+        pair_forces_parallel(p, nl, par, dom, flags, params, dt, update, max_overlap, status,
+                             par.ef, par.et, par.row_f, par.row_t)
+    else:
+        pair_forces(p, nl, dom, flags, params, dt, update, max_overlap, status)
     if walls.point.shape[0] > 0:
         plane_wall_forces(p, wl, walls, flags, params, dt, update, max_overlap, status)
     _body_forces(p, gravity)
@@ -329,7 +507,7 @@ def second_half(p, dt):
 
 @njit(**HOT)
 def run_steps(p, nl, wl, walls, dom, flags, params, gravity, dt, n_steps, skin, max_overlap,
-              resume, clock, status):
+              resume, clock, status, par, use_parallel):
     """Advance up to ``n_steps`` velocity Verlet steps of ``dt`` [s].
 
     Returns early with ``status[0] == REBUILD`` (after the drift of the step
@@ -359,7 +537,7 @@ def run_steps(p, nl, wl, walls, dom, flags, params, gravity, dt, n_steps, skin, 
                 status[3] = s
                 return
         compute_forces(p, nl, wl, walls, dom, flags, params, gravity, dt, True, max_overlap,
-                       status)
+                       status, par, use_parallel)
         second_half(p, dt)
         clock[0] += dt
         clock[1] += 1.0

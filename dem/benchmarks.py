@@ -642,10 +642,11 @@ def profile_chute(threads: int = 1, n_steps: int = 2000, repeats: int = 21,
         if key == "step_loop":
             KS.run_steps(p, nl, s.lists.walls, s.wall_arrays, s.domain_arrays, s.flags,
                          s.params, s.gravity, dt, loop_steps, s.skin, s.max_overlap, False,
-                         clock, status)
+                         clock, status, s._no_par, False)
         elif key == "compute_forces":
             KS.compute_forces(p, nl, s.lists.walls, s.wall_arrays, s.domain_arrays, s.flags,
-                              s.params, s.gravity, dt, True, s.max_overlap, status)
+                              s.params, s.gravity, dt, True, s.max_overlap, status,
+                              s._no_par, False)
         elif key == "pair_forces":
             KS.pair_forces(p, nl, s.domain_arrays, s.flags, s.params, dt, True,
                            s.max_overlap, status)
@@ -744,56 +745,55 @@ def dense_material() -> Material:
 
 
 def _dense_initial(n_particles: int, size_ratio: float, seed: int) -> dict[str, np.ndarray]:
-    """Loose jittered lattice over a frozen rough floor (a square lattice of small spheres).
+    """Loose jittered lattice over a frozen rough floor, with random velocities.
 
-    Monodisperse (``size_ratio`` 1): unit spheres in a 40 x 20 box at full
-    size. Bidisperse: diameters 1 and ``size_ratio``, equal total volumes,
-    large spheres on their own coarse lattice in the lower part and the small
-    ones above (they percolate down while settling).
+    The floor is a square lattice of unit spheres (frozen, centres at z in
+    [0.5, 0.7]). The box is 80 x 40 laterally at full size (32000 spheres,
+    a bed about 12 diameters deep), scaled with ``sqrt(n_particles / 32000)``.
+    Monodisperse (``size_ratio`` 1): unit spheres on a lattice of spacing
+    1.03. Bidisperse: diameters 1 and ``size_ratio`` with equal total
+    volumes, the large spheres on their own lattice below the small ones.
+    Velocities are normal with standard deviation 1 (to break the lattice).
     """
     rng = np.random.default_rng(seed)
-    if size_ratio == 1.0:
-        n_large = 0
-    else:
-        n_large = max(1, round(n_particles / (1.0 + size_ratio**3)))
-    # lateral box: keeps the bed about as deep as the monodisperse one
-    area = 800.0 * n_particles / 32000.0 * (1.0 if n_large == 0 else 2.0)
-    lx = max(2.0 * (2.0 * size_ratio + 0.2) + 0.5, math.sqrt(2.0 * area))
-    ly = max(2.0 * (2.0 * size_ratio + 0.2) + 0.5, area / lx)
-    nbx, nby = int(lx), int(ly)
+    n_large = 0 if size_ratio == 1.0 else max(1, round(n_particles / (1.0 + size_ratio**3)))
+    scale = math.sqrt(n_particles / 32000.0)
+    min_len = 2.0 * (2.0 * size_ratio + 0.2) + 0.5
+    nbx = max(int(math.ceil(min_len)), round(80.0 * scale))
+    nby = max(int(math.ceil(min_len)), round(40.0 * scale))
     lx, ly = float(nbx), float(nby)
     gx, gy = np.meshgrid(np.arange(nbx) + 0.5, np.arange(nby) + 0.5, indexing="ij")
     base = np.column_stack([gx.ravel(), gy.ravel(), 0.5 + 0.2 * rng.random(nbx * nby)])
     pos_parts = [base]
     dia_parts = [np.ones(len(base))]
-    z0 = 1.8
+    z0 = 1.75
     if n_large:
         d = float(size_ratio)
-        a = 1.08 * d
+        a = 1.03 * d
         mx, my = max(1, int(lx // a)), max(1, int(ly // a))
         layers = -(-n_large // (mx * my))
         cx, cy, cz = np.meshgrid((np.arange(mx) + 0.5) * lx / mx, (np.arange(my) + 0.5) * ly / my,
-                                 z0 + 0.5 * d + a * np.arange(layers), indexing="ij")
+                                 z0 - 0.5 + 0.5 * d + a * np.arange(layers), indexing="ij")
         big = np.column_stack([cx.ravel(), cy.ravel(), cz.ravel()])[:n_large]
-        big[:, :2] += rng.uniform(-0.02 * d, 0.02 * d, (len(big), 2))
+        big[:, :2] += rng.uniform(-0.01 * d, 0.01 * d, (len(big), 2))
         pos_parts.append(big)
         dia_parts.append(np.full(len(big), d))
-        z0 = float(big[:, 2].max()) + 0.5 * d + 0.6
+        z0 = float(big[:, 2].max()) + 0.5 * d + 0.55
     n_small = n_particles - len(base) - n_large
-    a = 1.06
+    a = 1.03
     mx, my = int(lx // a), int(ly // a)
     layers = -(-n_small // (mx * my))
     cx, cy, cz = np.meshgrid((np.arange(mx) + 0.5) * lx / mx, (np.arange(my) + 0.5) * ly / my,
                              z0 + a * np.arange(layers), indexing="ij")
     small = np.column_stack([cx.ravel(), cy.ravel(), cz.ravel()])[:n_small]
-    small += rng.uniform(-0.025, 0.025, small.shape)
+    small += rng.uniform(-0.01, 0.01, small.shape)
     pos_parts.append(small)
     dia_parts.append(np.ones(n_small))
     pos = np.vstack(pos_parts)
     fixed = np.zeros(len(pos), dtype=bool)
     fixed[: len(base)] = True
     vel = np.zeros_like(pos)
-    vel[~fixed] = rng.normal(0.0, 0.05, (int((~fixed).sum()), 3))
+    vel[~fixed] = rng.normal(0.0, 1.0, (int((~fixed).sum()), 3))
     return {"positions": pos, "diameters": np.concatenate(dia_parts), "fixed": fixed,
             "velocities": vel, "box_lo": np.zeros(3),
             "box_hi": np.array([lx, ly, float(pos[:, 2].max() + size_ratio)])}
@@ -813,51 +813,55 @@ def build_dense(state: dict[str, np.ndarray], gravity: float = 1.0,
                      allow_unstable=True)
 
 
+SETTLE_STAGES = ((10.0, 8000, 0), (3.0, 1000, 100), (1.0, 2000, 100))
+
+
 def settled_packing(n_particles: int = 32000, size_ratio: float = 1.0, seed: int = 7,
                     cache_dir: str | os.PathLike | None = None,
-                    settle_time: float = 6.0) -> dict[str, np.ndarray]:
-    """A packing settled at rest under gravity, cached as ``.npz``.
+                    stages: tuple = SETTLE_STAGES) -> dict[str, np.ndarray]:
+    """A packing settled at rest under gravity 1, cached as ``.npz``.
 
-    Settling: the loose lattice of :func:`_dense_initial` falls under a
-    gravity of 10 (to settle in fewer steps) for ``settle_time / 3``, then
-    relaxes under gravity 1 with the velocities zeroed every 0.2 time units
-    for the rest of ``settle_time``; the final velocities are zeroed. The
-    result is cached in ``cache_dir`` (default: a ``grainlab_bench`` folder
-    in the system temporary directory), keyed by the arguments.
+    The loose lattice of :func:`_dense_initial` settles in ``stages`` of
+    ``(gravity, steps, quench_every)`` at dt = 1e-4: first under a strong
+    gravity (to settle in fewer steps), then under decreasing ones with the
+    velocities zeroed every ``quench_every`` steps (0: never); the final
+    velocities are zeroed. The result is cached in ``cache_dir`` (default: a
+    ``grainlab_bench`` folder in the system temporary directory), keyed by
+    the arguments.
 
     Returns
     -------
     dict
         ``positions``, ``diameters``, ``fixed``, ``velocities`` (zero),
-        ``box_lo``, ``box_hi``, ``settle_kinetic_energy`` (before the final
-        zeroing) [lj units].
+        ``box_lo``, ``box_hi``, ``settle_kinetic_energy`` (per particle,
+        before the final zeroing) [lj units].
     """
     folder = Path(cache_dir) if cache_dir else Path(tempfile.gettempdir()) / "grainlab_bench"
     folder.mkdir(parents=True, exist_ok=True)
-    key = f"packing_n{n_particles}_r{size_ratio:g}_s{seed}_t{settle_time:g}_v1.npz"
-    path = folder / key
+    tag = "_".join(f"{g:g}-{n}-{q}" for g, n, q in stages)
+    path = folder / f"packing_n{n_particles}_r{size_ratio:g}_s{seed}_{tag}_v2.npz"
     if path.is_file():
         with np.load(path) as z:
             return {k: z[k] for k in z.files}
     state = _dense_initial(n_particles, size_ratio, seed)
-    solver = build_dense(state, gravity=10.0)
-    n_fall = int(round(settle_time / 3.0 / DENSE_DT))
-    solver.advance(DENSE_DT, n_fall)
-    solver.gravity[:] = (0.0, 0.0, -1.0)
-    chunk = int(round(0.2 / DENSE_DT))
-    n_relax = int(round(2.0 * settle_time / 3.0 / DENSE_DT))
-    for _ in range(max(1, n_relax // chunk)):
-        solver.particles.velocities = np.zeros((solver.n_particles, 3))
-        solver.particles.angular_velocities = np.zeros((solver.n_particles, 3))
-        solver.advance(DENSE_DT, chunk)
-    ke = _kinetic(solver)
+    solver = build_dense(state, gravity=stages[0][0])
+    zeros = np.zeros((solver.n_particles, 3))
+    for gravity, steps, quench in stages:
+        solver.gravity[:] = (0.0, 0.0, -gravity)
+        chunk = quench if quench > 0 else steps
+        for _ in range(max(1, steps // chunk)):
+            if quench > 0:
+                solver.particles.velocities = zeros
+                solver.particles.angular_velocities = zeros
+            solver.advance(DENSE_DT, chunk)
+    ke = _kinetic(solver) / solver.n_particles
     out = {
         "positions": solver.particles.unwrapped_positions, "diameters": state["diameters"],
-        "fixed": state["fixed"], "velocities": np.zeros((solver.n_particles, 3)),
+        "fixed": state["fixed"], "velocities": zeros,
         "box_lo": state["box_lo"], "box_hi": state["box_hi"],
         "settle_kinetic_energy": np.array(ke),
     }
-    tmp = path.with_suffix(".tmp.npz")
+    tmp = path.with_name(path.stem + ".tmp.npz")
     np.savez(tmp, **out)
     tmp.replace(path)
     return out

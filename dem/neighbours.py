@@ -78,6 +78,8 @@ class NeighbourLists:
         self.cell_start = np.zeros(2, dtype=np.int64)
         self.cursor = np.zeros(1, dtype=np.int64)
         self.bucket_start = np.zeros(n + 1, dtype=np.int64)
+        self.wide = np.zeros((n, 12), dtype=np.int32)  # rows of the one-pass scan
+        self.counts = np.zeros(n, dtype=np.int64)
         self._compact_cap = 0
         self._grow_compact(max(16, n))
         self.n_builds = 0
@@ -123,7 +125,7 @@ class NeighbourLists:
         """Memory held by the lists and work arrays [bytes]."""
         arrays = [*self.pairs, *self.walls, self.cell_of, self.cell_order, self.cell_start,
                   self.cursor, self.bucket_start, self.c_i, self.c_j, self.c_h, self.c_r,
-                  self.bucket_order]
+                  self.bucket_order, self.wide, self.counts]
         return int(sum(a.nbytes for a in arrays))
 
     # --- history -----------------------------------------------------------------
@@ -215,14 +217,21 @@ class NeighbourLists:
             p = permute(perm)
             new_index[perm] = np.arange(self.n, dtype=np.int64)
             lo, inv_cell, ncell = self.bin(p.x, dom, cutoff)
-        # the pair list
+        # the pair list: one scan into fixed-width rows, then compaction
+        fixed = ~p.free
         while True:
-            total = K.build_pair_list(p.x, p.radius, ~p.free, dom.length, dom.half,
-                                      dom.periodic, ncell, self.cell_of, self.cell_start,
-                                      self.cell_order, skin, self.pairs.start, self.pairs.nbr)
-            if total <= self.pairs.nbr.size:
+            longest = K.scan_pairs(p.x, p.radius, fixed, dom.length, dom.half, dom.periodic,
+                                   ncell, self.cell_of, self.cell_start, self.cell_order, skin,
+                                   self.wide, self.counts)
+            if longest <= self.wide.shape[1]:
                 break
+            self.wide = np.zeros((self.n, int(longest * 1.25) + 4), dtype=np.int32)
+        total = K.pair_offsets(self.counts, self.pairs.start)
+        if total > self.pairs.nbr.size:
+            start = self.pairs.start
             self.pairs = self._alloc_pairs(int(total * 1.3) + 16)
+            self.pairs.start[:] = start
+        K.compact_pairs(self.wide, self.counts, self.pairs.start, self.pairs.nbr)
         # the wall list (restore its history first: the compact arrays are reused)
         while True:
             total = K.build_plane_wall_list(p.x, p.radius, ~p.free, walls.point, walls.normal,

@@ -10,9 +10,10 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from . import _kernels_neighbours as KN
 from . import _kernels_output as KO
 from . import _kernels_step as KS
-from ._arrays import DomainArrays, ParticleArrays, WallArrays
+from ._arrays import DomainArrays, ParallelBuffers, ParticleArrays, WallArrays
 from .contact_models import ContactModel, pack
 from .errors import DemInputError, SimulationDiverged, TimeStepError
 from .neighbours import NeighbourLists, check_domain
@@ -177,8 +178,9 @@ class DemSolver:
         Accept steps above :meth:`stable_dt` (default: raise TimeStepError).
     reorder_every : int
         Renumber particles in cell order every this many list builds (memory
-        locality); 0 disables. Results do not depend on it beyond round-off of
-        the summation order.
+        locality; default 10); 0 disables. Renumbering changes the order of
+        force sums, so results differ at round-off level between settings
+        (never between thread counts).
     expected_speed : float [m/s], optional
         Largest impact speed expected, for the Hertz contact-time limit.
     """
@@ -187,7 +189,7 @@ class DemSolver:
                  walls: Sequence[PlaneWall] = (), domain: Domain | None = None,
                  gravity=(0.0, 0.0, 0.0), *, skin: float | None = None,
                  max_overlap: float = 0.3, max_initial_overlap: float = 0.05,
-                 dt_safety: float = 0.2, allow_unstable: bool = False, reorder_every: int = 0,
+                 dt_safety: float = 0.2, allow_unstable: bool = False, reorder_every: int = 10,
                  expected_speed: float | None = None):
         if not isinstance(particles, Particles):
             raise DemInputError(f"particles={type(particles).__name__} must be dem.Particles")
@@ -281,6 +283,12 @@ class DemSolver:
         self._clock = np.zeros(2)  # [time, steps]
         self._status = np.zeros(4, dtype=np.int64)
         self._resume = False
+        self._par = None
+        self._par_valid = False
+        self._no_par = ParallelBuffers(
+            t_start=np.zeros(1, dtype=np.int64), t_entry=np.zeros(0, dtype=np.int64),
+            cursor=np.zeros(0, dtype=np.int64), ef=np.zeros((0, 3)), et=np.zeros((0, 3)),
+            row_f=np.zeros((0, 3)), row_t=np.zeros((0, 3)))
         self._limits = time_step_limits(self)
         self._static_dt = min((lim.dt for lim in self._limits if lim.static), default=math.inf)
         self._rebuild()
@@ -329,20 +337,24 @@ class DemSolver:
         remaining = n_steps
         p = self.arrays
         threads = numba.get_num_threads()
-        if self.n_particles < PARALLEL_MIN_PARTICLES:
+        small = self.n_particles < PARALLEL_MIN_PARTICLES
+        if small:
             # a parallel region costs more than a small system's whole step
             numba.set_num_threads(1)
         try:
-            self._advance(dt, remaining, p)
+            self._advance(dt, remaining, p, threads > 1 and not small)
         finally:
             numba.set_num_threads(threads)
 
-    def _advance(self, dt: float, remaining: int, p: ParticleArrays) -> None:
+    def _advance(self, dt: float, remaining: int, p: ParticleArrays, use_parallel: bool) -> None:
+        if use_parallel:
+            self._update_parallel_buffers()
+        par = self._par if use_parallel else self._no_par
         while remaining > 0:
             KS.run_steps(p, self.lists.pairs, self.lists.walls, self.wall_arrays,
                          self.domain_arrays, self.flags, self.params, self.gravity, dt,
                          remaining, self.skin, self.max_overlap, self._resume, self._clock,
-                         self._status)
+                         self._status, par, use_parallel)
             code, a, b, done = (int(s) for s in self._status)
             self._resume = False
             remaining -= done
@@ -350,8 +362,28 @@ class DemSolver:
                 self._rebuild()
                 self._resume = True
                 p = self.arrays
+                if use_parallel:
+                    self._update_parallel_buffers()
+                    par = self._par
             elif code != KS.OK:
                 self._raise_diverged(code, a, b, dt)
+
+    def _update_parallel_buffers(self) -> None:
+        """Size the parallel-path buffers to the list and rebuild its transposed index."""
+        if self._par_valid:
+            return
+        pairs = self.lists.pairs
+        cap = pairs.nbr.size
+        n = self.n_particles
+        par = self._par
+        if par is None or par.t_entry.size < cap:
+            par = ParallelBuffers(
+                t_start=np.zeros(n + 1, dtype=np.int64), t_entry=np.zeros(cap, dtype=np.int64),
+                cursor=np.zeros(n, dtype=np.int64), ef=np.zeros((cap, 3)),
+                et=np.zeros((cap, 3)), row_f=np.zeros((n, 3)), row_t=np.zeros((n, 3)))
+            self._par = par
+        KN.build_transposed(pairs.start, pairs.nbr, par.t_start, par.t_entry, par.cursor)
+        self._par_valid = True
 
     def _check_dt(self, dt) -> float:
         dt = float(dt)
@@ -416,6 +448,7 @@ class DemSolver:
         reorder = self.reorder_every > 0 and builds > 0 and builds % self.reorder_every == 0
         self.lists.rebuild(self.arrays, self.wall_arrays, self.domain_arrays, self.skin,
                            reorder, self._permute)
+        self._par_valid = False
 
     def _invalidate(self) -> None:
         """Positions were changed from outside: rebuild the lists, re-evaluate forces."""
@@ -426,7 +459,7 @@ class DemSolver:
         self._status[:] = 0
         KS.compute_forces(self.arrays, self.lists.pairs, self.lists.walls, self.wall_arrays,
                           self.domain_arrays, self.flags, self.params, self.gravity, 0.0, False,
-                          self.max_overlap, self._status)
+                          self.max_overlap, self._status, self._no_par, False)
         self._status[:] = 0
 
     def _check_initial_overlap(self, limit: float) -> None:
@@ -573,6 +606,7 @@ class DemSolver:
         if lists.with_rolling:
             lists.walls.roll[:mw] = state["wl_roll"]
         lists.n_builds = int(state["n_builds"])
+        self._par_valid = False
 
     def write_output(self, path_stem: Path) -> list[Path]:
         """Write the particles of this frame as a VTU point cloud; return the file."""
