@@ -215,3 +215,28 @@ def test_dem_script_imports_neither_skfem_nor_fluid():
         "assert not bad, bad\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_parallel_force_path_matches_serial_scatter_bitwise():
+    from dem import _kernels_step as KS
+
+    parts, walls, dom = pile(n_side=8, layers=5)
+    s = DemSolver(parts, HertzMindlin(rolling="epsd"), walls=walls, domain=dom,
+                  gravity=(0, 0, -9.81))
+    s.advance(0.5 * s.stable_dt(), 30000)
+    s._update_parallel_buffers()
+    p, lists = s.arrays, s.lists
+    saved = [a.copy() for a in (lists.pairs.hist, lists.pairs.roll, lists.walls.hist,
+                                 lists.walls.roll, p.acc)]
+    out = []
+    for par, use in ((s._no_par, False), (s._par, True)):
+        for dst, src in zip((lists.pairs.hist, lists.pairs.roll, lists.walls.hist,
+                             lists.walls.roll, p.acc), saved, strict=True):
+            dst[:] = src
+        status = np.zeros(4, dtype=np.int64)
+        KS.compute_forces(p, lists.pairs, lists.walls, s.wall_arrays, s.domain_arrays, s.flags,
+                          s.params, s.gravity, 1e-6, True, 0.3, status, par, use)
+        out.append((p.f.copy(), p.t.copy(), lists.pairs.hist.copy(), lists.pairs.roll.copy()))
+    assert s.diagnostics()["contacts"] > 100
+    for a, b in zip(out[0], out[1], strict=True):
+        assert np.array_equal(a, b)
