@@ -534,6 +534,7 @@ def run_chute(threads: int = 1, n_steps: int = 2000, repeats: int = 5,
             "lammps_neighbor_builds": lr["neighbor_builds"],
             "lammps_peak_memory_mib": max(r["peak_memory_mib"] or 0.0 for r in lmp_runs),
             "speed_ratio_vs_lammps": l_med / t_med,
+            "speed_ratio_vs_lammps_best_of_runs": l_min / t_min,
         })
         th = lr["thermo"]
         if 100 in th:
@@ -973,6 +974,7 @@ def _time_dense(state: dict[str, np.ndarray], n_steps: int, repeats: int,
             "lammps_peak_memory_mib": max(r["peak_memory_mib"] or 0.0 for r in lmp),
             "lammps_pair_style": "granular hertz/material, tangential mindlin, damping tsuji",
             "speed_ratio_vs_lammps": l_med / t_med,
+            "speed_ratio_vs_lammps_best_of_runs": l_min / t_min,
         })
     elif lammps:
         rec["lammps"] = "not run: no lmp on PATH"
