@@ -103,10 +103,11 @@ def test_inlet_ramp_is_smooth():
     assert bc.ramp(5.0) == 1.0
 
 
-@pytest.mark.parametrize("stencil", ["D3Q19", "D3Q27"])
+@pytest.mark.parametrize("stencil", ["D3Q19"])
 def test_3d_plane_poiseuille_trt_exact(stencil):
     """Plates at y = 0, H (periodic x, z): the TRT 3/16 profile is exact in 3D too, and the
-    moving-wall Couette profile as well."""
+    moving-wall Couette profile as well. (D3Q27 shares the generated code and is checked
+    against the naive reference in test_collision; not repeated here to save compile time.)"""
     h, nu, g = 8, 0.1, 1e-6
     s = LBMSolver((1, h, 2), LAT, nu, stencil=stencil, periodic=(True, False, True),
                   body_force=(g, 0.0, 0.0))
