@@ -476,6 +476,7 @@ def sweep(out_dir: Path, ns=(8, 16, 32, 64, 128), cylinder=(5, 10, 20)) -> list[
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = []
+    taylor_green_2d(8)  # compile / load the kernels before timing
     for n in ns:
         t0 = time.perf_counter()
         nu_eff, nu, _ = taylor_green_2d(n)
