@@ -5,7 +5,9 @@
   effective mass ``m*/3.5`` at the contact point). Velocity Verlet is stable
   for ``dt < 2/w (sqrt(1 + zeta^2) - zeta)`` with damping ratio zeta
   (central-difference stability of a damped oscillator). The lightest pair
-  of every pair of materials sets the limit.
+  of every pair of materials sets the limit. For accuracy the contact
+  duration ``pi / w`` is also resolved by at least 20 steps (restitution
+  within about 1% at the recommended step).
 - Hertz law: the Rayleigh time step ``dt_R = pi R sqrt(rho/G) / (0.1631 nu +
   0.8766)`` of the smallest particle of each material (LIGGGHTS
   ``fix check/timestep/gran``), and, for accuracy, the Hertz contact time
@@ -102,9 +104,14 @@ def time_step_limits(solver) -> list[TimeStepLimit]:
                     zeta = prm[K.P_DAMP_N]
                 omega = max(math.sqrt(kn / m_eff), math.sqrt(3.5 * kt / m_eff))
                 crit = 2.0 / omega * (math.sqrt(1.0 + zeta * zeta) - zeta)
+                names = (_name(mats[a], a), _name(mats[b], b))
                 limits.append(TimeStepLimit("linear_oscillator", crit, safety, safety * crit,
-                                            int(solver.ids[ia]),
-                                            (_name(mats[a], a), _name(mats[b], b)), True))
+                                            int(solver.ids[ia]), names, True))
+                # accuracy: resolve the contact duration pi / omega_n by CONTACT_STEPS steps
+                tc = math.pi / math.sqrt(kn / m_eff)
+                limits.append(TimeStepLimit("linear_contact_time", tc, 1.0 / CONTACT_STEPS,
+                                            tc / CONTACT_STEPS, int(solver.ids[ia]), names,
+                                            False))
     else:
         for a in light:
             sel = np.flatnonzero((p.material == a) & free)

@@ -466,7 +466,7 @@ def rolling_resistance(mu_r: float = 0.1) -> list[dict]:
 
 # --- settling -----------------------------------------------------------------------------
 
-def settle_packing(n_side: int = 6, layers: int = 4, t_end: float = 0.2, dt_factor: float = 0.1,
+def settle_packing(n_side: int = 6, layers: int = 4, t_end: float = 0.3, dt_factor: float = 0.1,
                    seed: int = 5) -> list[dict]:
     """A packing settles under gravity in a laterally periodic box on a floor.
 
@@ -480,7 +480,7 @@ def settle_packing(n_side: int = 6, layers: int = 4, t_end: float = 0.2, dt_fact
     """
     t0 = time.perf_counter()
     r = 1e-3
-    mat = Material(2500.0, 5e7, 0.3, 0.3, 0.5, rolling_friction=0.05, name="glass")
+    mat = Material(2500.0, 1e7, 0.3, 0.3, 0.5, rolling_friction=0.05, name="glass")
     spacing = 2.2 * r
     pos = _lattice((n_side, n_side, layers), spacing, (spacing / 2, spacing / 2, 2 * r),
                    0.05 * r, seed)

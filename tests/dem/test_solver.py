@@ -92,10 +92,14 @@ def test_linear_stable_dt_is_oscillator_limit():
     m = parts.masses[0]
     zeta = dem.restitution.damping_ratio("linear", 0.5, True)
     crit = 2 / math.sqrt(k / (m / 2)) * (math.sqrt(1 + zeta**2) - zeta)
-    lim = min(solver.time_step_limits(), key=lambda x: x.dt)
-    assert lim.name == "linear_oscillator"
-    assert lim.dt_critical == pytest.approx(crit, rel=1e-12)
-    assert solver.stable_dt() == pytest.approx(0.2 * crit, rel=1e-12)
+    limits = {lim.name: lim for lim in solver.time_step_limits()}
+    assert limits["linear_oscillator"].dt_critical == pytest.approx(crit, rel=1e-12)
+    assert limits["linear_oscillator"].static
+    t_c = math.pi / math.sqrt(k / (m / 2))
+    assert not limits["linear_contact_time"].static
+    assert solver.stable_dt() == pytest.approx(min(0.2 * crit, t_c / 20), rel=1e-12)
+    # the accuracy limit is not a stability limit: steps above it are allowed
+    solver.step(0.9 * 0.2 * crit)
 
 
 def test_divergence_names_particle_and_step():

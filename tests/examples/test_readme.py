@@ -1,0 +1,21 @@
+"""The README's Python example runs and does what it says."""
+
+import re
+from pathlib import Path
+
+import pytest
+
+README = Path(__file__).resolve().parents[2] / "README.md"
+
+
+def test_readme_dem_example(capsys):
+    blocks = re.findall(r"```python\n(.*?)```", README.read_text(), re.S)
+    assert blocks, "README has no python example"
+    scope: dict = {}
+    exec(compile(blocks[0], "README.md", "exec"), scope)
+    solver = scope["solver"]
+    d = solver.diagnostics()
+    weight = solver.particles.masses.sum() * 9.81
+    # the settled bed rests on the floor
+    assert -d["wall0_force_z"] == pytest.approx(weight, rel=0.01)
+    assert "floor carries" in capsys.readouterr().out
