@@ -45,14 +45,17 @@ def _rotate_into_plane(hx, hy, hz, nx, ny, nz):
 
 
 @njit(**HOT)
-def contact_force(flags, prm, nx, ny, nz, delta, r_eff, m_eff, i_roll, arm_i, arm_j,
+def contact_force(flags, params, ma, mb, nx, ny, nz, delta, r_eff, m_eff, i_roll, arm_i, arm_j,
                   dvx, dvy, dvz, wi, wj, hist, roll, k, dt, update):
     """Force and torques of one contact.
 
     Parameters
     ----------
-    flags : (N_FLAGS,) int64;  prm : (N_PARAMS,) float64
+    flags : (N_FLAGS,) int64;  params : (n_mat, n_mat, N_PARAMS) float64
         Contact law and pair parameters (module constants).
+    ma, mb : int
+        Material ids of the two bodies (indices into ``params``; passing the
+        indices rather than a row view saves creating an array per contact).
     nx, ny, nz : float
         Unit normal pointing from body j to body i.
     delta : float [m]
@@ -97,24 +100,24 @@ def contact_force(flags, prm, nx, ny, nz, delta, r_eff, m_eff, i_roll, arm_i, ar
     vtz = vrz - vn * nz
 
     if flags[F_LAW] == LAW_LINEAR:
-        kn = prm[P_KN]
-        kt = prm[P_KT]
+        kn = params[ma, mb, P_KN]
+        kt = params[ma, mb, P_KT]
         f_el = kn * delta
         stiff_ratio = 1.0
     else:
         root = math.sqrt(r_eff * delta)
-        kn = 2.0 * prm[P_KN] * root  # tangent stiffness dF/d(delta)
-        kt = 8.0 * prm[P_KT] * root  # Mindlin no-slip
+        kn = 2.0 * params[ma, mb, P_KN] * root  # tangent stiffness dF/d(delta)
+        kt = 8.0 * params[ma, mb, P_KT] * root  # Mindlin no-slip
         f_el = (2.0 / 3.0) * kn * delta  # = 4/3 E* sqrt(R*) delta^1.5
         # stiffness of the previous step (overlap delta + v_n dt) over the current one:
         # the stored energy |F|^2 / 2k changes with k too, and the budget must see it
         stiff_ratio = math.sqrt(max(delta + vn * dt, 0.0) / delta)
     if flags[F_DAMP_MODE] == DAMP_RATE:
-        cn = m_eff * prm[P_DAMP_N]
-        ct = m_eff * prm[P_DAMP_T]
+        cn = m_eff * params[ma, mb, P_DAMP_N]
+        ct = m_eff * params[ma, mb, P_DAMP_T]
     else:
-        cn = 2.0 * prm[P_DAMP_N] * math.sqrt(m_eff * kn)
-        ct = 2.0 * prm[P_DAMP_T] * math.sqrt(m_eff * kt)
+        cn = 2.0 * params[ma, mb, P_DAMP_N] * math.sqrt(m_eff * kn)
+        ct = 2.0 * params[ma, mb, P_DAMP_T] * math.sqrt(m_eff * kt)
     fn = f_el - cn * vn
     if flags[F_CLAMP] != 0 and fn < 0.0:
         fn = 0.0
@@ -130,7 +133,7 @@ def contact_force(flags, prm, nx, ny, nz, delta, r_eff, m_eff, i_roll, arm_i, ar
     fty = hy - ct * vty
     ftz = hz - ct * vtz
     ft2 = ftx * ftx + fty * fty + ftz * ftz
-    fmax = prm[P_MU] * abs(fn)
+    fmax = params[ma, mb, P_MU] * abs(fn)
     if ft2 > fmax * fmax:
         # sliding: the force is mu |F_n| along the trial force, all of it carried by the
         # spring (no damping while sliding), so |spring| <= mu |F_n| and the stored
@@ -149,8 +152,9 @@ def contact_force(flags, prm, nx, ny, nz, delta, r_eff, m_eff, i_roll, arm_i, ar
         hist[k, 2] = hz
         d_t = -(ftx * vtx + fty * vty + ftz * vtz) * dt
         if kt > 0.0:
-            u_old = h2_old / (2.0 * kt * stiff_ratio) if stiff_ratio > 0.0 else 0.0
-            d_t -= (hx * hx + hy * hy + hz * hz) / (2.0 * kt) - u_old
+            half_compliance = 0.5 / kt
+            u_old = h2_old * half_compliance / stiff_ratio if stiff_ratio > 0.0 else 0.0
+            d_t -= (hx * hx + hy * hy + hz * hz) * half_compliance - u_old
 
     # torques of the tangential force about the centres: -a (n x F_t)
     cx = ny * ftz - nz * fty
@@ -173,7 +177,7 @@ def contact_force(flags, prm, nx, ny, nz, delta, r_eff, m_eff, i_roll, arm_i, ar
         wrx -= wn * nx
         wry -= wn * ny
         wrz -= wn * nz
-        mlim = prm[P_MU_ROLL] * r_eff * abs(fn)
+        mlim = params[ma, mb, P_MU_ROLL] * r_eff * abs(fn)
         mx = 0.0
         my = 0.0
         mz = 0.0
@@ -187,7 +191,7 @@ def contact_force(flags, prm, nx, ny, nz, delta, r_eff, m_eff, i_roll, arm_i, ar
             d_r = -(mx * wrx + my * wry + mz * wrz) * dt
         else:
             # Ai et al. (2011) type C (EPSD): eqs. 11-15
-            kr = prm[P_ROLL_K] * prm[P_MU_ROLL] ** 2 * r_eff * r_eff * kn
+            kr = params[ma, mb, P_ROLL_K] * params[ma, mb, P_MU_ROLL] ** 2 * r_eff * r_eff * kn
             ex, ey, ez, m2_old = _rotate_into_plane(roll[k, 0], roll[k, 1], roll[k, 2],
                                                     nx, ny, nz)
             if update:
@@ -202,7 +206,7 @@ def contact_force(flags, prm, nx, ny, nz, delta, r_eff, m_eff, i_roll, arm_i, ar
                 ey *= ratio
                 ez *= ratio
             else:
-                cr = prm[P_ROLL_DAMP] * 2.0 * math.sqrt(i_roll * kr)
+                cr = params[ma, mb, P_ROLL_DAMP] * 2.0 * math.sqrt(i_roll * kr)
             mx = ex - cr * wrx
             my = ey - cr * wry
             mz = ez - cr * wrz

@@ -80,7 +80,7 @@ def fill_contacts(p, nl, wl, walls, dom, flags, params, dt, ci, cj, point, norma
             ii = 1.4 * mi * p.radius[i] ** 2
             ij = 1.4 * mj * p.radius[j] ** 2
             arm_i = p.radius[i] - 0.5 * delta
-            res = contact_force(flags, params[p.material[i], p.material[j]], n0, n1, n2, delta,
+            res = contact_force(flags, params, p.material[i], p.material[j], n0, n1, n2, delta,
                                 p.radius[i] * p.radius[j] / rs, mi * mj / (mi + mj),
                                 ii * ij / (ii + ij), arm_i, p.radius[j] - 0.5 * delta,
                                 v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
@@ -105,7 +105,7 @@ def fill_contacts(p, nl, wl, walls, dom, flags, params, dt, ci, cj, point, norma
             if s >= ri:
                 continue
             mi = p.mass[i]
-            res = contact_force(flags, params[p.material[i], walls.material[q]],
+            res = contact_force(flags, params, p.material[i], walls.material[q],
                                 walls.normal[q, 0], walls.normal[q, 1], walls.normal[q, 2],
                                 ri - s, ri, mi, 1.4 * mi * ri * ri, s, 0.0,
                                 v[i, 0] - walls.velocity[q, 0], v[i, 1] - walls.velocity[q, 1],

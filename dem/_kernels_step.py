@@ -18,7 +18,14 @@ import math
 from numba import njit, prange
 
 from ._config import HOT, PARALLEL
-from ._kernels_contact import contact_force, elastic_energy
+from ._kernels_contact import (
+    F_LAW,
+    F_ROLLING,
+    LAW_HERTZ,
+    ROLL_NONE,
+    contact_force,
+    elastic_energy,
+)
 
 OK, REBUILD, NAN, OVERLAP = 0, 1, 2, 3
 
@@ -85,9 +92,11 @@ def _pair_contact(x, v, w, radius, mass, material, nbr, hist, roll, box, flags, 
         ii = mi * ri * ri * 1.4
         ij = mj * rj * rj * 1.4
         i_roll = ii * ij / (ii + ij)
+    need_r_eff = flags[F_LAW] == LAW_HERTZ or flags[F_ROLLING] != ROLL_NONE
     res = contact_force(
-        flags, params[material[i], material[j]], d0 * rinv, d1 * rinv, d2 * rinv, delta,
-        ri * rj / rsum, mi * mj / (mi + mj), i_roll, ri - 0.5 * delta, rj - 0.5 * delta,
+        flags, params, material[i], material[j], d0 * rinv, d1 * rinv, d2 * rinv, delta,
+        ri * rj / rsum if need_r_eff else 0.0, mi * mj / (mi + mj), i_roll, ri - 0.5 * delta,
+        rj - 0.5 * delta,
         v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
         (w[i, 0], w[i, 1], w[i, 2]), (w[j, 0], w[j, 1], w[j, 2]), hist, roll, k, dt,
         update,
@@ -126,6 +135,7 @@ def pair_forces(p, nl, dom, flags, params, dt, update, max_overlap, status):
     hist = nl.hist
     roll = nl.roll
     need_inertia = roll.shape[0] > 0
+    need_r_eff = flags[F_LAW] == LAW_HERTZ or flags[F_ROLLING] != ROLL_NONE
     n = x.shape[0]
     for i in range(n):
         xi0 = x[i, 0]
@@ -190,14 +200,14 @@ def pair_forces(p, nl, dom, flags, params, dt, update, max_overlap, status):
                 _flag(status, OVERLAP, i, j)
             mj = mass[j]
             m_eff = mi * mj / (mi + mj)
-            r_eff = ri * rj / rsum
+            r_eff = ri * rj / rsum if need_r_eff else 0.0
             i_roll = 0.0
             if need_inertia:
                 ii = mi * ri * ri * 1.4
                 ij = mj * rj * rj * 1.4
                 i_roll = ii * ij / (ii + ij)
             res = contact_force(
-                flags, params[mat_i, p.material[j]], nx, ny, nz, delta, r_eff, m_eff, i_roll,
+                flags, params, mat_i, p.material[j], nx, ny, nz, delta, r_eff, m_eff, i_roll,
                 ri - 0.5 * delta, rj - 0.5 * delta,
                 vi0 - v[j, 0], vi1 - v[j, 1], vi2 - v[j, 2],
                 wi, (w[j, 0], w[j, 1], w[j, 2]), hist, roll, k, dt, update,
@@ -356,7 +366,7 @@ def plane_wall_forces(p, wl, walls, flags, params, dt, update, max_overlap, stat
             vw1 = walls.velocity[q, 1]
             vw2 = walls.velocity[q, 2]
             res = contact_force(
-                flags, params[p.material[i], walls.material[q]], nx, ny, nz, delta, ri, mi,
+                flags, params, p.material[i], walls.material[q], nx, ny, nz, delta, ri, mi,
                 i_roll, s, 0.0, v[i, 0] - vw0, v[i, 1] - vw1, v[i, 2] - vw2,
                 (w[i, 0], w[i, 1], w[i, 2]), zero3, wl.hist, wl.roll, k, dt, update,
             )

@@ -61,7 +61,7 @@ def test_kernel_matches_reference(model):
         r_eff, m_eff, arm_i, arm_j, dt = 5e-4, 2e-6, 1e-3, 1e-3, 1e-6
         h_arr = np.array([hist])
         roll = np.zeros((0, 3))
-        res = K.contact_force(flags, prm, *n, delta, r_eff, m_eff, 0.0, arm_i, arm_j, *dv,
+        res = K.contact_force(flags, params, 0, 0, *n, delta, r_eff, m_eff, 0.0, arm_i, arm_j, *dv,
                               tuple(wi), tuple(wj), h_arr, roll, 0, dt, True)
         pair = (e_star, g_star, prm[K.P_DAMP_N], prm[K.P_DAMP_T], prm[K.P_MU])
         f_ref, h_ref = reference_law(model, pair, n, delta, r_eff, m_eff, arm_i, arm_j, dv, wi, wj,
@@ -80,7 +80,7 @@ def test_coulomb_cap_and_no_update():
     flags, params = pack(model, [mat])
     hist = np.array([[0.0, 0.0, 0.0]])
     # fast sliding along x on a contact with normal z
-    res = K.contact_force(flags, params[0, 0], 0.0, 0.0, 1.0, 1e-4, 1e-3, 1e-6, 0.0, 1e-3, 1e-3,
+    res = K.contact_force(flags, params, 0, 0, 0.0, 0.0, 1.0, 1e-4, 1e-3, 1e-6, 0.0, 1e-3, 1e-3,
                           5.0, 0.0, 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), hist,
                           np.zeros((0, 3)), 0, 1e-3, True)
     fn = res[2]
@@ -88,7 +88,7 @@ def test_coulomb_cap_and_no_update():
     assert res[0] == pytest.approx(-0.3 * fn)  # capped at mu F_n, opposing the slip
     assert np.allclose(hist[0], [-0.3 * fn, 0, 0])
     before = hist.copy()
-    K.contact_force(flags, params[0, 0], 0.0, 0.0, 1.0, 1e-4, 1e-3, 1e-6, 0.0, 1e-3, 1e-3, 5.0,
+    K.contact_force(flags, params, 0, 0, 0.0, 0.0, 1.0, 1e-4, 1e-3, 1e-6, 0.0, 1e-3, 1e-3, 5.0,
                     0.0, 0.0, (0.0, 0.0, 0.0), (0.0, 0.0, 0.0), hist, np.zeros((0, 3)), 0, 1e-3,
                     False)
     assert np.array_equal(hist, before)
@@ -99,7 +99,7 @@ def test_constant_rolling_torque_opposes_relative_rotation():
     mat = Material(2500, 7e9, 0.25, 1.0, 0.3, rolling_friction=0.1)
     flags, params = pack(model, [mat])
     hist = np.zeros((1, 3))
-    res = K.contact_force(flags, params[0, 0], 0.0, 0.0, 1.0, 1e-6, 1e-3, 1e-6, 0.0, 1e-3, 1e-3,
+    res = K.contact_force(flags, params, 0, 0, 0.0, 0.0, 1.0, 1e-6, 1e-3, 1e-6, 0.0, 1e-3, 1e-3,
                           0.0, 0.0, 0.0, (0.0, 10.0, 0.0), (0.0, 0.0, 0.0), hist,
                           np.zeros((0, 3)), 0, 1e-6, True)
     fn = res[2]
