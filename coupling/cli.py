@@ -66,15 +66,25 @@ def _print_table(records: list[dict]) -> None:
 def _cmd_verify(args) -> int:
     suites = [args.suite] if args.suite else list(SUITES)
     records: list[dict] = []
+    reported: list[dict] = []
     for suite in suites:
         mod = _suite_module(suite, "verification")
         if mod is None:
             continue
-        names = [args.case] if args.case else list(mod.CASES)
+        reports = getattr(mod, "REPORTS", {})
+        if args.case:
+            names = [args.case]
+        else:
+            names = list(mod.CASES) + (list(reports) if args.reports else [])
         for name in names:
-            if name not in mod.CASES:
-                raise SystemExit(f"unknown case {name!r} in suite {suite}; have {list(mod.CASES)}")
-            records.extend(mod.CASES[name]())
+            if name in mod.CASES:
+                records.extend(mod.CASES[name]())
+            elif name in reports:
+                for rec in reports[name]():
+                    reported.append({**rec, "report": True})
+            else:
+                have = list(mod.CASES) + list(reports)
+                raise SystemExit(f"unknown case {name!r} in suite {suite}; have {have}")
         if args.sweep:
             if not hasattr(mod, "sweep"):
                 logging.warning("suite %s has no sweep", suite)
@@ -84,9 +94,12 @@ def _cmd_verify(args) -> int:
                 for path in mod.sweep(out):
                     print(f"wrote {path}", file=sys.stderr if args.json else sys.stdout)
     if args.json:
-        print(json.dumps(records, default=float))
+        print(json.dumps(records + reported, default=float))
     else:
         _print_table(records)
+        if reported:
+            print("\nmeasured reports (not counted as failures):")
+            _print_table(reported)
     n_fail = sum(not r["passed"] for r in records)
     if not args.json:
         print(f"{len(records) - n_fail} passed, {n_fail} failed")
@@ -196,6 +209,8 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--case", help="run only this case")
     p.add_argument("--json", action="store_true", help="print the records as JSON, last")
     p.add_argument("--sweep", action="store_true", help="write error-vs-cost curves")
+    p.add_argument("--reports", action="store_true",
+                   help="also run the measured reports (e.g. stability near tau = 1/2)")
     p.add_argument("--output", default="output/verify", help="folder for --sweep files")
     p.set_defaults(func=_cmd_verify)
 

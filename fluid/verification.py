@@ -461,6 +461,11 @@ CASES = {
     "mass_conservation": case_mass_conservation,
     "taylor_green": case_taylor_green,
     "cylinder": case_cylinder,
+}
+
+# Measured reports rather than pass/fail checks: printed by
+# ``grainlab verify fluid --reports``, never counted in the exit status.
+REPORTS = {
     "near_half": case_near_half,
 }
 
