@@ -62,7 +62,7 @@ from .contact_models import HertzMindlin, LinearSpringDashpot
 from .io import read_lammps_data
 from .material import Material
 from .particles import Particles
-from .solver import DemSolver
+from .solver import PARALLEL_MIN_PARTICLES, DemSolver
 from .walls import Domain
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
@@ -203,15 +203,16 @@ def load_chute(data_path: str | os.PathLike | None = None,
     }, path
 
 
-def build_chute(state: dict[str, np.ndarray], reorder_every: int = 1) -> DemSolver:
+def build_chute(state: dict[str, np.ndarray], reorder_every: int | None = None) -> DemSolver:
     """The chute solver from an initial state of :func:`load_chute`.
 
     Parameters
     ----------
     state : dict
         Positions, diameters, velocities, angular velocities, frozen mask and box.
-    reorder_every : int
-        Renumber particles in cell order every this many list builds.
+    reorder_every : int, optional
+        Renumber particles in cell order every this many list builds
+        (default: the solver's).
     """
     dens = state.get("densities")
     if dens is not None and not np.allclose(dens, 1.0):
@@ -223,8 +224,9 @@ def build_chute(state: dict[str, np.ndarray], reorder_every: int = 1) -> DemSolv
                     periodic=(True, True, False))
     # k_n = 2e5 with m = pi/6 gives a stable limit of 4.4e-4 at dt_safety 0.2; dt = 1e-4
     # (the LAMMPS deck's) is below it, so allow_unstable is not needed.
+    extra = {} if reorder_every is None else {"reorder_every": int(reorder_every)}
     return DemSolver(particles, chute_model(), domain=domain, gravity=chute_gravity(),
-                     skin=CHUTE_SKIN, reorder_every=reorder_every)
+                     skin=CHUTE_SKIN, **extra)
 
 
 def _kinetic(solver: DemSolver) -> float:
@@ -388,7 +390,9 @@ def time_to_first_step(loader: str, builder: str, threads: int, dt: float,
     """Seconds from a fresh interpreter to the end of the first step, cold and warm cache.
 
     Two subprocesses share one new, empty ``NUMBA_CACHE_DIR``: the first
-    compiles everything (cold), the second loads the cache (warm). Each
+    compiles everything (cold), the second loads the cache (warm). Both run
+    a snapshot of the ``dem`` package copied to a temporary folder, so that
+    edits of the checkout in between cannot invalidate the cache. Each
     imports :mod:`dem`, evaluates ``state = loader`` and ``solver = builder``
     (call expressions on this module, e.g. ``"load_chute()[0]"`` and
     ``"build_chute(state)"``), takes one step, then ``more_steps`` more so
@@ -409,11 +413,18 @@ def time_to_first_step(loader: str, builder: str, threads: int, dt: float,
     script = _FIRST_STEP_SCRIPT.format(threads=int(threads), loader=loader, builder=builder,
                                        dt=float(dt), more_steps=int(more_steps))
     out: dict[str, float] = {}
-    with tempfile.TemporaryDirectory(prefix="grainlab_numba_cache_") as cache:
+    with tempfile.TemporaryDirectory(prefix="grainlab_first_step_") as work:
+        # a snapshot of the package: an edit of the sources between the two runs
+        # (a shared checkout) would otherwise invalidate the cache and make "warm" cold
+        src = Path(work) / "src"
+        shutil.copytree(REPO_ROOT / "dem", src / "dem",
+                        ignore=shutil.ignore_patterns("__pycache__"))
+        cache = Path(work) / "numba_cache"
+        cache.mkdir()
         env = dict(os.environ)
-        env["NUMBA_CACHE_DIR"] = cache
+        env["NUMBA_CACHE_DIR"] = str(cache)
         env["PYTHONPATH"] = os.pathsep.join(
-            [str(REPO_ROOT), *([env["PYTHONPATH"]] if env.get("PYTHONPATH") else [])])
+            [str(src), *([env["PYTHONPATH"]] if env.get("PYTHONPATH") else [])])
         for label in ("cold", "warm"):
             t0 = time.time()
             run = subprocess.run([sys.executable, "-c", script], capture_output=True,
@@ -557,6 +568,10 @@ def _profile_split(stats: pstats.Stats) -> dict[str, float]:
         ("_kernels_step.py", "run_steps"): "run_steps",
         ("neighbours.py", "rebuild"): "rebuild",
         ("_kernels_neighbours.py", "build_pair_list"): "build_pair_list",
+        ("_kernels_neighbours.py", "scan_pairs"): "build_pair_list",
+        ("_kernels_neighbours.py", "pair_offsets"): "build_pair_list",
+        ("_kernels_neighbours.py", "compact_pairs"): "build_pair_list",
+        ("solver.py", "_update_parallel_buffers"): "parallel_buffers",
         ("_kernels_neighbours.py", "build_plane_wall_list"): "build_plane_wall_list",
         ("solver.py", "_permute"): "reorder_permute",
         ("_kernels_neighbours.py", "extract_history"): "extract_history",
@@ -634,6 +649,11 @@ def profile_chute(threads: int = 1, n_steps: int = 2000, repeats: int = 21,
     status = np.zeros(4, dtype=np.int64)
     clock = np.zeros(2)
     loop_steps = 10
+    # the force path advance() takes: parallel buffers with more than one thread
+    use_parallel = int(threads) > 1 and n >= PARALLEL_MIN_PARTICLES
+    if use_parallel:
+        s._update_parallel_buffers()
+    par = s._par if use_parallel else s._no_par
 
     def fresh():
         return (type(s.arrays)(*[a.copy() for a in s.arrays]),
@@ -643,11 +663,15 @@ def profile_chute(threads: int = 1, n_steps: int = 2000, repeats: int = 21,
         if key == "step_loop":
             KS.run_steps(p, nl, s.lists.walls, s.wall_arrays, s.domain_arrays, s.flags,
                          s.params, s.gravity, dt, loop_steps, s.skin, s.max_overlap, False,
-                         clock, status, s._no_par, False)
+                         clock, status, par, use_parallel)
         elif key == "compute_forces":
             KS.compute_forces(p, nl, s.lists.walls, s.wall_arrays, s.domain_arrays, s.flags,
                               s.params, s.gravity, dt, True, s.max_overlap, status,
-                              s._no_par, False)
+                              par, use_parallel)
+        elif key == "pair_forces" and use_parallel:
+            KS.pair_forces_parallel(p, nl, par, s.domain_arrays, s.flags, s.params, dt, True,
+                                    s.max_overlap, status, par.ef, par.et, par.row_f,
+                                    par.row_t)
         elif key == "pair_forces":
             KS.pair_forces(p, nl, s.domain_arrays, s.flags, s.params, dt, True,
                            s.max_overlap, status)
@@ -696,7 +720,9 @@ def profile_chute(threads: int = 1, n_steps: int = 2000, repeats: int = 21,
         "rebuild_other": split["rebuild_s"] - split["build_pair_list_s"]
         - split["reorder_permute_s"] - split["extract_history_s"]
         - split["restore_history_s"] - split["bin_particles_s"],
-        "python_glue": total - split["run_steps_s"] - split["rebuild_s"],
+        "parallel_buffers": split["parallel_buffers_s"],
+        "python_glue": total - split["run_steps_s"] - split["rebuild_s"]
+        - split["parallel_buffers_s"],
     }
     # split run_steps by the isolated minima: forces, integration, the rest of the loop
     loop_min = iso["step_loop"][0]
@@ -800,8 +826,7 @@ def _dense_initial(n_particles: int, size_ratio: float, seed: int) -> dict[str, 
             "box_hi": np.array([lx, ly, float(pos[:, 2].max() + size_ratio)])}
 
 
-def build_dense(state: dict[str, np.ndarray], gravity: float = 1.0,
-                reorder_every: int = 1) -> DemSolver:
+def build_dense(state: dict[str, np.ndarray], gravity: float = 1.0) -> DemSolver:
     """Hertz-Mindlin solver of a dense-packing state (frozen floor, lateral periodicity)."""
     particles = Particles(state["positions"], 0.5 * state["diameters"], dense_material(),
                           velocities=state["velocities"],
@@ -810,8 +835,7 @@ def build_dense(state: dict[str, np.ndarray], gravity: float = 1.0,
     domain = Domain(tuple(state["box_lo"]), tuple(state["box_hi"]),
                     periodic=(True, True, False))
     return DemSolver(particles, dense_model(), domain=domain, gravity=(0.0, 0.0, -gravity),
-                     skin=0.1 * float(state["diameters"].min()), reorder_every=reorder_every,
-                     allow_unstable=True)
+                     skin=0.1 * float(state["diameters"].min()), allow_unstable=True)
 
 
 SETTLE_STAGES = ((10.0, 8000, 0), (3.0, 1000, 100), (1.0, 2000, 100))
@@ -899,18 +923,20 @@ def write_lammps_data(path: Path, state: dict[str, np.ndarray]) -> Path:
 
     Positions are wrapped into the periodic box on x and y (image flags zero).
     """
-    pos = state["positions"].copy()
-    lo, hi = state["box_lo"], state["box_hi"]
+    pos = np.asarray(state["positions"], dtype=np.float64).copy()
+    lo = [float(v) for v in state["box_lo"]]
+    hi = [float(v) for v in state["box_hi"]]
     for a in range(2):
         pos[:, a] = lo[a] + np.mod(pos[:, a] - lo[a], hi[a] - lo[a])
-    zhi = max(float(hi[2]), float(pos[:, 2].max() + state["diameters"].max()))
+    dia = np.asarray(state["diameters"], dtype=np.float64)
+    zhi = max(hi[2], float(pos[:, 2].max() + dia.max()))
     n = len(pos)
     types = np.where(state["fixed"], 2, 1)
     lines = [f"grainlab dense packing, {n} spheres", "", f"{n} atoms", "2 atom types", "",
              f"{lo[0]!r} {hi[0]!r} xlo xhi", f"{lo[1]!r} {hi[1]!r} ylo yhi",
              f"{lo[2]!r} {zhi!r} zlo zhi", "", "Atoms # sphere", ""]
-    lines += [f"{k + 1} {types[k]} {state['diameters'][k]!r} 1.0 {pos[k, 0]!r} {pos[k, 1]!r} "
-              f"{pos[k, 2]!r} 0 0 0" for k in range(n)]
+    lines += [f"{k + 1} {int(types[k])} {float(dia[k])!r} 1.0 {float(pos[k, 0])!r} "
+              f"{float(pos[k, 1])!r} {float(pos[k, 2])!r} 0 0 0" for k in range(n)]
     lines += [""]
     path.write_text("\n".join(lines))
     return path
