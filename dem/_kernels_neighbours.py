@@ -222,9 +222,14 @@ def build_plane_wall_list(x, radius, fixed, wall_point, wall_normal, skin, start
 
 @njit(**HOT)
 def extract_history(start, cols, hist, roll, out_i, out_j, out_h, out_r):
-    """Copy the entries with non-zero history into compact arrays; return their count."""
+    """Copy the entries with non-zero history into compact arrays; return their count.
+
+    Entries beyond the size of ``out_i`` are counted but not written (the
+    caller grows the arrays and calls again).
+    """
     n = start.size - 1
     use_roll = roll.shape[0] > 0
+    cap = out_i.size
     c = 0
     for i in range(n):
         for k in range(start[i], start[i + 1]):
@@ -232,12 +237,13 @@ def extract_history(start, cols, hist, roll, out_i, out_j, out_h, out_r):
             if use_roll:
                 nz = nz or roll[k, 0] != 0.0 or roll[k, 1] != 0.0 or roll[k, 2] != 0.0
             if nz:
-                out_i[c] = i
-                out_j[c] = cols[k]
-                for a in range(3):
-                    out_h[c, a] = hist[k, a]
-                    if use_roll:
-                        out_r[c, a] = roll[k, a]
+                if c < cap:
+                    out_i[c] = i
+                    out_j[c] = cols[k]
+                    for a in range(3):
+                        out_h[c, a] = hist[k, a]
+                        if use_roll:
+                            out_r[c, a] = roll[k, a]
                 c += 1
     return c
 

@@ -131,11 +131,13 @@ class NeighbourLists:
     # --- history -----------------------------------------------------------------
     def _extract(self, lst) -> int:
         cols = lst.nbr if isinstance(lst, PairList) else lst.cols
-        need = int(lst.start[-1])
-        if need > self._compact_cap:
-            self._grow_compact(int(need * 1.25) + 16)
-        return K.extract_history(lst.start, cols, lst.hist, lst.roll,
-                                 self.c_i, self.c_j, self.c_h, self.c_r)
+        while True:
+            count = K.extract_history(lst.start, cols, lst.hist, lst.roll,
+                                      self.c_i, self.c_j, self.c_h, self.c_r)
+            if count <= self._compact_cap:
+                return count
+            # only entries with history are copied: size the buffers to them
+            self._grow_compact(int(count * 1.25) + 16)
 
     def _restore(self, lst, count: int, new_index: np.ndarray, symmetric: bool) -> None:
         cols = lst.nbr if isinstance(lst, PairList) else lst.cols
@@ -227,9 +229,10 @@ class NeighbourLists:
                 break
             self.wide = np.zeros((self.n, int(longest * 1.25) + 4), dtype=np.int32)
         total = K.pair_offsets(self.counts, self.pairs.start)
-        if total > self.pairs.nbr.size:
+        # grow when full; shrink when far too large (the first guess is 8 per particle)
+        if total > self.pairs.nbr.size or self.pairs.nbr.size > 2 * total + 4096:
             start = self.pairs.start
-            self.pairs = self._alloc_pairs(int(total * 1.3) + 16)
+            self.pairs = self._alloc_pairs(int(total * 1.5) + 16)
             self.pairs.start[:] = start
         K.compact_pairs(self.wide, self.counts, self.pairs.start, self.pairs.nbr)
         # the wall list (restore its history first: the compact arrays are reused)

@@ -10,12 +10,14 @@ from pathlib import Path
 import numba
 import numpy as np
 
+from . import _kernels_mesh as KM
 from . import _kernels_neighbours as KN
 from . import _kernels_output as KO
 from . import _kernels_step as KS
 from ._arrays import DomainArrays, ParallelBuffers, ParticleArrays, WallArrays
 from .contact_models import ContactModel, pack
 from .errors import DemInputError, SimulationDiverged, TimeStepError
+from .mesh_wall import MeshSet, MeshWall
 from .neighbours import NeighbourLists, check_domain
 from .particles import Particles
 from .timestep import TimeStepLimit, time_step_limits
@@ -31,7 +33,8 @@ class Contacts:
     i, j : (c,) int64 -- particle ids (user order); ``j = -1 - w`` for wall w.
     point : (c, 3) [m]; normal : (c, 3) unit, from j to i; force : (c, 3) [N]
     on i; overlap : (c,) [m]; branch : (c, 3) [m] from centre j to centre i
-    (minimum image; zero for walls).
+    (minimum image; zero for walls); triangle : (c,) int64 -- triangle index
+    of a :class:`MeshWall` contact in that mesh, -1 for other contacts.
     """
 
     i: np.ndarray
@@ -41,6 +44,7 @@ class Contacts:
     force: np.ndarray
     overlap: np.ndarray
     branch: np.ndarray
+    triangle: np.ndarray | None = None
 
     def __len__(self) -> int:
         return self.i.size
@@ -158,7 +162,10 @@ class DemSolver:
     particles : Particles
     model : LinearSpringDashpot or HertzMindlin
         Contact law for particle-particle and particle-wall contacts.
-    walls : sequence of PlaneWall
+    walls : sequence of PlaneWall or MeshWall
+        Wall ``k`` of this sequence is ``j = -1 - k`` in :meth:`contacts` and
+        ``wall{k}_*`` in :meth:`diagnostics`. Mesh walls need a domain without
+        periodic axes.
     domain : Domain, optional
         Periodic axes and their period; default: open on all axes.
     gravity : (3,) array_like [m/s^2]
@@ -186,7 +193,7 @@ class DemSolver:
     """
 
     def __init__(self, particles: Particles, model: ContactModel,
-                 walls: Sequence[PlaneWall] = (), domain: Domain | None = None,
+                 walls: Sequence[PlaneWall | MeshWall] = (), domain: Domain | None = None,
                  gravity=(0.0, 0.0, 0.0), *, skin: float | None = None,
                  max_overlap: float = 0.3, max_initial_overlap: float = 0.05,
                  dt_safety: float = 0.2, allow_unstable: bool = False, reorder_every: int = 10,
@@ -195,11 +202,14 @@ class DemSolver:
             raise DemInputError(f"particles={type(particles).__name__} must be dem.Particles")
         walls = tuple(walls)
         for wall in walls:
-            if not isinstance(wall, PlaneWall):
-                raise DemInputError(f"wall {wall!r} must be a dem.PlaneWall")
+            if not isinstance(wall, (PlaneWall, MeshWall)):
+                raise DemInputError(f"wall {wall!r} must be a dem.PlaneWall or dem.MeshWall")
         domain = domain if domain is not None else Domain()
         if not isinstance(domain, Domain):
             raise DemInputError(f"domain={domain!r} must be a dem.Domain")
+        if any(isinstance(w, MeshWall) for w in walls) and any(domain.periodic):
+            raise DemInputError(f"periodic={domain.periodic} with a MeshWall: mesh walls are "
+                                "not supported in periodic domains; use plane walls there")
         g = np.array(gravity, dtype=np.float64)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
             raise DemInputError(f"gravity={gravity!r} must be 3 finite numbers [m/s^2]")
@@ -265,6 +275,13 @@ class DemSolver:
             image=np.zeros((n, 3), dtype=np.int64),
             acc=np.zeros((n, 4)),
         )
+        # plane walls in wall_arrays (their user index in self._plane_ids), meshes in self.meshes
+        self._plane_ids = np.array([k for k, w in enumerate(walls) if isinstance(w, PlaneWall)],
+                                   dtype=np.int64)
+        self.meshes = MeshSet([(k, w, self.materials.index(w.material))
+                               for k, w in enumerate(walls) if isinstance(w, MeshWall)],
+                              n, model.rolling == "epsd")
+        walls = tuple(w for w in walls if isinstance(w, PlaneWall))
         mat_of_wall = np.array([self.materials.index(w.material) for w in walls], dtype=np.int64)
         nw = len(walls)
         self.wall_arrays = WallArrays(
@@ -286,7 +303,7 @@ class DemSolver:
         self._par = None
         self._par_valid = False
         self._no_par = ParallelBuffers(
-            t_start=np.zeros(1, dtype=np.int64), t_entry=np.zeros(0, dtype=np.int64),
+            t_start=np.zeros(1, dtype=np.int64), t_entry=np.zeros(0, dtype=np.int32),
             cursor=np.zeros(0, dtype=np.int64), ef=np.zeros((0, 3)), et=np.zeros((0, 3)),
             row_f=np.zeros((0, 3)), row_t=np.zeros((0, 3)))
         self._limits = time_step_limits(self)
@@ -351,10 +368,17 @@ class DemSolver:
             self._update_parallel_buffers()
         par = self._par if use_parallel else self._no_par
         while remaining > 0:
-            KS.run_steps(p, self.lists.pairs, self.lists.walls, self.wall_arrays,
-                         self.domain_arrays, self.flags, self.params, self.gravity, dt,
-                         remaining, self.skin, self.max_overlap, self._resume, self._clock,
-                         self._status, par, use_parallel)
+            if self.meshes.n_meshes:
+                KM.run_steps_mesh(p, self.lists.pairs, self.lists.walls, self.wall_arrays,
+                                  self.meshes.arrays, self.meshes.list, self.domain_arrays,
+                                  self.flags, self.params, self.gravity, dt, remaining,
+                                  self.skin, self.max_overlap, self._resume, self._clock,
+                                  self._status, par, use_parallel)
+            else:
+                KS.run_steps(p, self.lists.pairs, self.lists.walls, self.wall_arrays,
+                             self.domain_arrays, self.flags, self.params, self.gravity, dt,
+                             remaining, self.skin, self.max_overlap, self._resume, self._clock,
+                             self._status, par, use_parallel)
             code, a, b, done = (int(s) for s in self._status)
             self._resume = False
             remaining -= done
@@ -376,9 +400,9 @@ class DemSolver:
         cap = pairs.nbr.size
         n = self.n_particles
         par = self._par
-        if par is None or par.t_entry.size < cap:
+        if par is None or par.t_entry.size != cap:
             par = ParallelBuffers(
-                t_start=np.zeros(n + 1, dtype=np.int64), t_entry=np.zeros(cap, dtype=np.int64),
+                t_start=np.zeros(n + 1, dtype=np.int64), t_entry=np.zeros(cap, dtype=np.int32),
                 cursor=np.zeros(n, dtype=np.int64), ef=np.zeros((cap, 3)),
                 et=np.zeros((cap, 3)), row_f=np.zeros((n, 3)), row_t=np.zeros((n, 3)))
             self._par = par
@@ -446,8 +470,12 @@ class DemSolver:
     def _rebuild(self) -> None:
         builds = self.lists.n_builds
         reorder = self.reorder_every > 0 and builds > 0 and builds % self.reorder_every == 0
-        self.lists.rebuild(self.arrays, self.wall_arrays, self.domain_arrays, self.skin,
-                           reorder, self._permute)
+        n_mesh_hist = self.meshes.extract_history() if self.meshes.n_meshes else 0
+        perm = self.lists.rebuild(self.arrays, self.wall_arrays, self.domain_arrays, self.skin,
+                                  reorder, self._permute)
+        if self.meshes.n_meshes:
+            self.meshes.rebuild(self.arrays, self.lists, self.domain_arrays, self.skin,
+                                n_mesh_hist, perm)
         self._par_valid = False
 
     def _invalidate(self) -> None:
@@ -460,6 +488,9 @@ class DemSolver:
         KS.compute_forces(self.arrays, self.lists.pairs, self.lists.walls, self.wall_arrays,
                           self.domain_arrays, self.flags, self.params, self.gravity, 0.0, False,
                           self.max_overlap, self._status, self._no_par, False)
+        if self.meshes.n_meshes:
+            KM.mesh_forces(self.arrays, self.meshes.list, self.meshes.arrays, self.flags,
+                           self.params, 0.0, False, self.max_overlap, self._status)
         self._status[:] = 0
 
     def _check_initial_overlap(self, limit: float) -> None:
@@ -483,7 +514,10 @@ class DemSolver:
         a = (self.arrays, self.lists.pairs, self.lists.walls, self.wall_arrays,
              self.domain_arrays)
         n_pp, n_pw = KO.count_contacts(*a)
-        m = n_pp + n_pw
+        ms = self.meshes
+        mesh_args = (self.arrays, ms.list, ms.arrays, self.flags, self.params)
+        n_pm = ms.count_contacts(self.arrays, self.flags, self.params)
+        m = n_pp + n_pw + n_pm
         ci = np.empty(m, dtype=np.int64)
         cj = np.empty(m, dtype=np.int64)
         point = np.empty((m, 3))
@@ -493,9 +527,17 @@ class DemSolver:
         branch = np.empty((m, 3))
         KO.fill_contacts(*a, self.flags, self.params, 0.0, ci, cj, point, normal, force, overlap,
                          branch)
+        tri = np.full(m, -1, dtype=np.int64)
+        if n_pm:
+            KM.mesh_contacts(*mesh_args, True, n_pp + n_pw, ci, cj, tri, point, normal, force,
+                             overlap, branch)
+            g = tri[n_pp + n_pw:]
+            tri[n_pp + n_pw:] = g - ms.tri_offset[ms.arrays.tri_mesh[g]]
+        plane = slice(n_pp, n_pp + n_pw)
+        cj[plane] = -1 - self._plane_ids[-1 - cj[plane]]
         ci = self.ids[ci]
         cj = np.where(cj >= 0, self.ids[np.maximum(cj, 0)], cj)
-        return Contacts(ci, cj, point, normal, force, overlap, branch)
+        return Contacts(ci, cj, point, normal, force, overlap, branch, tri)
 
     def diagnostics(self) -> dict[str, float]:
         """Energies [J], momentum [kg m/s] and counts.
@@ -512,11 +554,16 @@ class DemSolver:
         grav = -float(np.sum(p.mass * (unwrapped @ self.gravity)))
         elastic = float(KS.contact_energy(p, self.lists.pairs, self.lists.walls, self.wall_arrays,
                                           self.domain_arrays, self.flags, self.params))
+        ms = self.meshes
+        if ms.n_meshes:
+            elastic += float(KM.mesh_energy(p, ms.list, ms.arrays, self.flags, self.params))
         acc = p.acc.sum(axis=0)
-        wall_work = float(self.wall_arrays.work.sum())
+        wall_work = float(self.wall_arrays.work.sum()) + float(ms.arrays.work.sum())
         mom = (p.mass[:, None] * p.v).sum(axis=0)
         n_pp, n_pw = KO.count_contacts(p, self.lists.pairs, self.lists.walls, self.wall_arrays,
                                        self.domain_arrays)
+        if ms.n_meshes:
+            n_pw += ms.count_contacts(p, self.flags, self.params)
         dissipated = float(acc[0] + acc[1] + acc[2])
         work_in = wall_work + float(acc[3])
         out = {
@@ -540,17 +587,24 @@ class DemSolver:
             "wall_contacts": float(n_pw),
             "list_builds": float(self.lists.n_builds),
         }
-        for q in range(len(self.walls)):
+        # wall k of self.walls: plane walls and meshes (torque about the mesh centre)
+        rows = [(int(k), self.wall_arrays.force[q], self.wall_arrays.torque[q])
+                for q, k in enumerate(self._plane_ids)]
+        rows += [(int(k), ms.arrays.force[m], ms.arrays.torque[m])
+                 for m, k in enumerate(ms.arrays.wall_id)]
+        for k, force, torque in sorted(rows, key=lambda r: r[0]):
             for a, ax in enumerate("xyz"):
-                out[f"wall{q}_force_{ax}"] = float(self.wall_arrays.force[q, a])
+                out[f"wall{k}_force_{ax}"] = float(force[a])
             for a, ax in enumerate("xyz"):
-                out[f"wall{q}_torque_{ax}"] = float(self.wall_arrays.torque[q, a])
+                out[f"wall{k}_torque_{ax}"] = float(torque[a])
         return out
 
     def nbytes(self) -> int:
-        """Memory held by the solver's arrays [bytes]."""
+        """Memory held by the solver's arrays [bytes], parallel-path buffers included."""
         arrays = [*self.arrays, *self.wall_arrays, self.ids]
-        return int(sum(a.nbytes for a in arrays)) + self.lists.nbytes()
+        if self._par is not None:
+            arrays += list(self._par)
+        return int(sum(a.nbytes for a in arrays)) + self.lists.nbytes() + self.meshes.nbytes()
 
     # --- state ---------------------------------------------------------------------
     def state(self) -> dict[str, np.ndarray]:
@@ -571,6 +625,8 @@ class DemSolver:
             "wl_start": walls.start.copy(), "wl_cols": walls.cols[:mw].copy(),
             "wl_hist": walls.hist[:mw].copy(), "wl_roll": walls.roll[:mw].copy(),
         })
+        if self.meshes.n_meshes:
+            st.update(self.meshes.state())
         return st
 
     def load_state(self, state: dict[str, np.ndarray]) -> None:
@@ -606,10 +662,13 @@ class DemSolver:
         if lists.with_rolling:
             lists.walls.roll[:mw] = state["wl_roll"]
         lists.n_builds = int(state["n_builds"])
+        self.meshes.load_state(state)
         self._par_valid = False
 
     def write_output(self, path_stem: Path) -> list[Path]:
-        """Write the particles of this frame as a VTU point cloud; return the file."""
+        """Write the particles of this frame as a VTU point cloud, each mesh wall as a VTU
+        surface ``<stem>_wall<k>.vtu``; return the files."""
         from .io import write_particles
 
-        return [write_particles(Path(str(path_stem) + ".vtu"), self)]
+        return [write_particles(Path(str(path_stem) + ".vtu"), self),
+                *self.meshes.write(path_stem)]
