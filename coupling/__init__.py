@@ -3,6 +3,7 @@
 Only this package knows about two physics at once (DESIGN.md rule 2).
 """
 
+from .dem_fluid import DemFluidDrag
 from .interface import Accumulating, Advancing, Coupler, ImpulseAverage, Solver, Writing
 from .simulation import (
     BUDGET_KEYS,
@@ -20,6 +21,7 @@ __all__ = [
     "Advancing",
     "CheckpointError",
     "Coupler",
+    "DemFluidDrag",
     "ImpulseAverage",
     "RunResult",
     "SchedulerError",

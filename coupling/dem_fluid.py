@@ -1,0 +1,238 @@
+"""Unresolved DEM-fluid coupling: drag and pressure-gradient exchange with an LBM fluid.
+
+:class:`DemFluidDrag` is a :class:`coupling.interface.Coupler`. At each sync
+point (every fluid step, the macro step DT of :class:`coupling.Simulation`)
+it:
+
+1. maps the particles onto the lattice with one hat kernel
+   (:class:`coupling.porosity.ParticleGridMap`): solid fraction of every cell,
+   and, with the same weights, the fluid velocity ``u_f``, the porosity
+   ``eps`` and the LBM pressure gradient at every particle;
+2. evaluates the drag coefficient ``beta_p`` of the chosen closure
+   (:mod:`coupling.drag`) on the interstitial slip ``|u_f - v_p|``;
+3. forms the non-drag fluid forces held constant over the step,
+   ``F_b = V_p (f_body - grad p) - rho_f V_p g`` (``buoyancy=True``):
+   ``f_body`` is the fluid's uniform ``body_force`` (an imposed mean pressure
+   gradient, ``-grad P``), ``grad p`` the LBM's own (dynamic) pressure
+   gradient, and ``-rho_f V_p g`` Archimedes' buoyancy of the hydrostatic
+   pressure for the DEM's gravity ``g`` (the LBM carries neither the fluid's
+   weight nor its hydrostatic pressure);
+4. gives each free particle the time average over DT of the drag of the
+   exact exponential relaxation under constant ``u_f``, ``beta_p`` and
+   ``F_o = m g + F_b``:
+
+       v_inf = u_f + F_o / beta_p,    a = beta_p DT / m,
+       F_drag = beta_p (v_inf - v) (1 - exp(-a)) / a - F_o,
+
+   so that a particle with only these forces ends the step exactly where the
+   exact solution does, whatever ``a`` (stable for relaxation times far below
+   the step, and the terminal velocity ``u_f + F_o/beta_p`` is exact); as
+   a -> 0 it is the explicit ``beta_p (u_f - v)``. Fixed particles get the
+   explicit drag. The particles' external force is set to ``F_drag + F_b``
+   (``set_external(..., solver_order=True)``; it replaces any external force
+   set before);
+5. writes the reaction ``-(F_drag + V_p (f_body - grad p))`` through the same
+   kernel into ``fluid.force`` [N/m^3] (overwriting it). The DEM integrates
+   the constant force over its substeps exactly, so the impulse the particles
+   receive over DT equals, to round-off, minus the impulse the fluid receives
+   in its one step: momentum of fluid plus particles is conserved in a closed
+   periodic box without gravity.
+
+Dilute model: the fluid does not see the particles' volume (no
+volume-averaged LBM); ``u_f`` is the LBM velocity, taken as the interstitial
+velocity, and the porosity only enters the closures.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .drag import get_closure
+from .porosity import GridMappingError, LatticeGrid, ParticleGridMap
+
+__all__ = ["DemFluidDrag", "fluid_momentum"]
+
+
+def fluid_momentum(fluid_solver) -> np.ndarray:
+    """Total momentum of an LBM fluid from its populations, ``sum_cells sum_i f_i c_i`` [kg m/s].
+
+    Unlike ``diagnostics()['momentum_*']`` (``rho u`` with the half-step
+    force correction of the last step), this is exactly the momentum that Guo
+    forcing changes by ``F dt`` per step, so it closes a momentum budget to
+    round-off.
+
+    Returns
+    -------
+    (d,) float64 [kg m/s]
+    """
+    f = fluid_solver.state()["f"]
+    q = f.shape[0]
+    sums = f.reshape(q, -1).sum(axis=1)
+    c = np.asarray(fluid_solver.stencil.c, dtype=np.float64)
+    units = fluid_solver.units
+    return (c.T @ sums) * units.mass_scale(fluid_solver.dim) * units.velocity_scale
+
+
+class DemFluidDrag:
+    """Two-way drag coupling of a :class:`dem.DemSolver` and a 3D :class:`fluid.LBMSolver`.
+
+    See the module docstring for the algorithm.
+
+    Parameters
+    ----------
+    dem_solver : dem.DemSolver
+    fluid_solver : fluid.LBMSolver
+        3D; the lattice spans ``[origin, origin + shape dx]``.
+    closure : str or callable
+        A name in :data:`coupling.drag.CLOSURES` (default ``"di_felice"``) or
+        a function ``(eps, slip, d, rho_f, mu) -> beta_p`` [kg/s].
+    kernel_width : float [m], optional
+        Half-width of the hat kernel, >= the cell size (default: the cell size,
+        trilinear).
+    buoyancy : bool
+        Add the pressure-gradient force ``V_p (f_body - grad p) - rho_f V_p g``
+        (default True); without it only drag is exchanged.
+    origin : (3,) float [m]
+        Position of the lattice's lower corner in DEM coordinates (default 0).
+    eps_min : float [-]
+        Porosity floor used in the closures (default 0.1): a narrow kernel on a
+        dense packing can put more than a cell's volume of solid in a cell.
+
+    Attributes
+    ----------
+    reads, writes : ("dem", "fluid")
+    solid_fraction : ndarray of the fluid's shape [-]
+        From the last exchange.
+    drag : (n, 3) float64 [N]
+        Drag on the particles at the last exchange, solver order.
+
+    Raises
+    ------
+    GridMappingError
+        A 2D fluid, periodic axes that differ between the solvers, a DEM period
+        that is not the lattice length, or a kernel narrower than a cell.
+    coupling.drag.ClosureError
+        An unknown closure name.
+    """
+
+    reads = ("dem", "fluid")
+    writes = ("dem", "fluid")
+
+    def __init__(self, dem_solver, fluid_solver, closure="di_felice",
+                 kernel_width: float | None = None, buoyancy: bool = True,
+                 origin=(0.0, 0.0, 0.0), eps_min: float = 0.1):
+        self.closure = get_closure(closure)
+        self.closure_name = closure if isinstance(closure, str) else getattr(
+            closure, "__name__", "custom")
+        if getattr(fluid_solver, "dim", None) != 3:
+            raise GridMappingError(
+                f"fluid_solver has dim={getattr(fluid_solver, 'dim', None)!r}; DemFluidDrag "
+                "needs a 3D lattice (D3Q19 or D3Q27)")
+        if not 0.0 < float(eps_min) < 1.0:
+            raise GridMappingError(f"eps_min={eps_min!r} must be in (0, 1)")
+        self.dem = dem_solver
+        self.fluid = fluid_solver
+        units = fluid_solver.units
+        grid = LatticeGrid(fluid_solver.shape, units.dx, origin, tuple(fluid_solver.periodic))
+        self._check_domains(dem_solver, grid)
+        self.grid = grid
+        self.mapping = ParticleGridMap(grid, kernel_width)
+        self.buoyancy = bool(buoyancy)
+        self.eps_min = float(eps_min)
+        self.rho_f = float(units.density)
+        self.mu = self.rho_f * float(fluid_solver.viscosity)
+        n = dem_solver.n_particles
+        self.solid_fraction = np.zeros(grid.shape)
+        self.drag = np.zeros((n, 3))
+        self._porosity_p = np.ones(n)
+        self._fluid_force = np.zeros((n, 3))
+
+    @staticmethod
+    def _check_domains(dem_solver, grid: LatticeGrid) -> None:
+        dom = dem_solver.domain
+        lengths = grid.lengths
+        for a, axis in enumerate("xyz"):
+            p_dem, p_fl = bool(dom.periodic[a]), grid.periodic[a]
+            if p_dem != p_fl:
+                raise GridMappingError(
+                    f"axis {axis} is periodic in the {'DEM' if p_dem else 'fluid'} but not in "
+                    f"the {'fluid' if p_dem else 'DEM'}; make it periodic in both or in neither")
+            if p_dem:
+                lo, hi = float(dom.lo[a]), float(dom.hi[a])
+                tol = 1e-9 * lengths[a]
+                if abs(lo - grid.origin[a]) > tol or abs(hi - lo - lengths[a]) > tol:
+                    raise GridMappingError(
+                        f"periodic axis {axis}: DEM domain [{lo}, {hi}] m differs from the "
+                        f"fluid lattice [{grid.origin[a]}, {grid.origin[a] + lengths[a]}] m "
+                        f"({grid.shape[a]} cells of {grid.dx} m); make them equal")
+
+    # --- the exchange ---------------------------------------------------------------
+    def _pressure_gradient(self) -> np.ndarray:
+        """Central-difference gradient of the LBM pressure, ``(*shape, 3)`` [Pa/m]."""
+        p = self.fluid.pressure
+        dx = self.grid.dx
+        out = np.empty((*self.grid.shape, 3))
+        for a in range(3):
+            if self.grid.periodic[a]:
+                out[..., a] = (np.roll(p, -1, axis=a) - np.roll(p, 1, axis=a)) / (2.0 * dx)
+            elif self.grid.shape[a] > 1:
+                out[..., a] = np.gradient(p, dx, axis=a)
+            else:
+                out[..., a] = 0.0
+        return out
+
+    def exchange(self, dt: float) -> None:
+        """Compute and set the forces for the macro step ``dt`` [s] (module docstring).
+
+        Raises
+        ------
+        GridMappingError
+            A particle outside the lattice on a non-periodic axis.
+        """
+        dt = float(dt)
+        p = self.dem.arrays
+        x, v, radius, mass, free = p.x, p.v, p.radius, p.mass, p.free
+        d = 2.0 * radius
+        vol = math.pi / 6.0 * d**3
+        st = self.mapping.stencil(x, ids=self.dem.ids)
+        self.solid_fraction = self.mapping.solid_fraction(st, vol)
+        eps = np.clip(1.0 - self.mapping.interpolate(st, self.solid_fraction), self.eps_min, 1.0)
+        self._porosity_p = eps
+        u_f = self.mapping.interpolate(st, self.fluid.velocity)
+        slip = u_f - v
+        beta = self.closure(eps, np.sqrt(np.einsum("ij,ij->i", slip, slip)), d, self.rho_f,
+                            self.mu)
+        g = np.asarray(self.dem.gravity, dtype=np.float64)
+        if self.buoyancy:
+            grad_p = self.mapping.interpolate(st, self._pressure_gradient())
+            f_pg = vol[:, None] * (self.fluid.body_force[None, :] - grad_p)
+            f_b = f_pg - self.rho_f * vol[:, None] * g[None, :]
+        else:
+            f_pg = np.zeros_like(x)
+            f_b = f_pg
+        f_o = mass[:, None] * g[None, :] + f_b
+        a = beta * dt / mass
+        with np.errstate(invalid="ignore", divide="ignore"):
+            relax = np.where(a > 1e-12, -np.expm1(-a) / a, 1.0 - 0.5 * a)
+        v_inf = u_f + f_o / beta[:, None]
+        drag = beta[:, None] * (v_inf - v) * relax[:, None] - f_o
+        fixed = ~free
+        if fixed.any():
+            drag[fixed] = beta[fixed, None] * slip[fixed]
+        self.drag = drag
+        self.dem.set_external(forces=drag + f_b, solver_order=True)
+        reaction = -(drag + f_pg)
+        self._fluid_force = reaction
+        field = self.fluid.force
+        field[...] = 0.0
+        self.mapping.spread(st, reaction, out=field)
+
+    # --- protocol extras --------------------------------------------------------------
+    def diagnostics(self) -> dict[str, float]:
+        """Total drag on the particles [N], porosity range at the particles [-]."""
+        tot = self.drag.sum(axis=0)
+        return {"drag_x": float(tot[0]), "drag_y": float(tot[1]), "drag_z": float(tot[2]),
+                "porosity_min": float(self._porosity_p.min()) if self._porosity_p.size else 1.0,
+                "solid_fraction_max": float(self.solid_fraction.max())}

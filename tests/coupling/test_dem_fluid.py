@@ -1,0 +1,166 @@
+"""DEM-fluid drag coupling (coupling/dem_fluid.py, coupling/verification.py): action and
+reaction, stiff particles, fixed particles, bad input, the verification records and
+the README snippet of docs/dem_fluid.md."""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import dem
+import fluid
+from coupling import Simulation
+from coupling.dem_fluid import DemFluidDrag, fluid_momentum
+from coupling.drag import ClosureError
+from coupling.porosity import GridMappingError
+from coupling.verification import CASES, REPORTS
+
+NU, RHO, DX = 1e-6, 1000.0, 1e-4
+KEYS = {"case", "metric", "value", "reference", "rel_error", "tolerance", "passed",
+        "wall_time_s", "params"}
+DOC = Path(__file__).resolve().parents[2] / "docs" / "dem_fluid.md"
+
+
+def units():
+    return fluid.Units.from_viscosity(dx=DX, viscosity=NU, density=RHO, tau=1.0)
+
+
+def make_dem(x, radius, n=8, v=None, gravity=(0, 0, 0), periodic=(True, True, True),
+             fixed=None, hi=None):
+    mat = dem.Material(density=2000.0, youngs_modulus=1e6, poisson_ratio=0.25,
+                       restitution=0.5, friction=0.5)
+    parts = dem.Particles(np.asarray(x, dtype=float), radius, mat, velocities=v, fixed=fixed)
+    box = dem.Domain((0, 0, 0), hi or (n * DX,) * 3, periodic=periodic)
+    return dem.DemSolver(parts, dem.LinearSpringDashpot(normal_stiffness=1e-8), domain=box,
+                         gravity=gravity)
+
+
+def test_reaction_is_spread_onto_the_fluid_exactly():
+    rng = np.random.default_rng(2)
+    x = rng.uniform(0, 8 * DX, (12, 3))
+    solver = make_dem(x, 0.2 * DX, v=rng.uniform(-1e-3, 1e-3, (12, 3)))
+    fl = fluid.LBMSolver((8, 8, 8), units(), NU, velocity=(1e-3, 0, 0))
+    c = DemFluidDrag(solver, fl, closure="schiller_naumann", kernel_width=2 * DX)
+    c.exchange(fl.fixed_dt)
+    on_particles = solver.arrays.ext_f.sum(axis=0)
+    on_fluid = fl.force.sum(axis=(0, 1, 2)) * DX**3
+    np.testing.assert_allclose(on_fluid, -on_particles, rtol=1e-12, atol=1e-25)
+    assert c.solid_fraction.sum() * DX**3 == pytest.approx(
+        12 * math.pi / 6 * (0.4 * DX) ** 3, rel=1e-13)
+    assert set(c.diagnostics()) >= {"drag_x", "porosity_min", "solid_fraction_max"}
+
+
+def test_stiff_particle_relaxes_to_the_fluid_velocity_without_overshoot():
+    """Relaxation time m/(3 pi mu d) = DT/100: an explicit update would multiply the slip
+    by -99 each step; the exponential one relaxes in one step."""
+    u_f = 1e-3
+    dt = units().dt
+    d = math.sqrt(18 * RHO * NU * dt / (100 * 2000.0))
+    solver = make_dem([[4.3 * DX, 4.1 * DX, 3.8 * DX]], 0.5 * d)
+    assert solver.arrays.mass[0] / (3 * math.pi * RHO * NU * d) == pytest.approx(dt / 100)
+    fl = fluid.LBMSolver((8, 8, 8), units(), NU, velocity=(u_f, 0, 0))
+    c = DemFluidDrag(solver, fl, closure="stokes", buoyancy=False)  # drag only: exact target
+    sim = Simulation(dem=solver, fluid=fl, couplers=[c])
+    for _ in range(20):
+        st = c.mapping.stencil(solver.arrays.x)
+        u_here = c.mapping.interpolate(st, fl.velocity)[0]  # what exchange() will see
+        sim.run(n_steps=1, progress=False)
+        # exp(-100) = 4e-44: the particle ends each step at the fluid velocity it saw
+        np.testing.assert_allclose(solver.arrays.v[0], u_here, rtol=0, atol=1e-12 * u_f)
+    assert abs(float(solver.arrays.v[0, 0]) - u_f) < 1e-3 * u_f  # fluid barely disturbed
+
+
+def test_stiff_particle_reaches_its_exact_terminal_velocity_under_gravity():
+    dt = units().dt
+    d = math.sqrt(18 * RHO * NU * dt / (100 * 2000.0))
+    g = np.array([0, 0, -9.81])
+    solver = make_dem([[4.3 * DX, 4.1 * DX, 3.8 * DX]], 0.5 * d, gravity=g)
+    fl = fluid.LBMSolver((8, 8, 8), units(), NU)
+    c = DemFluidDrag(solver, fl, closure="stokes", buoyancy=True)
+    c.exchange(dt)
+    solver.advance(dt, 1)
+    vol = math.pi / 6 * d**3
+    v_t = (solver.arrays.mass[0] - RHO * vol) * g[2] / (3 * math.pi * RHO * NU * d)
+    # fluid at rest: v(DT) = v_t (1 - exp(-100)) to round-off
+    assert float(solver.arrays.v[0, 2]) == pytest.approx(v_t, rel=1e-10)
+
+
+def test_fixed_particles_stay_and_slow_the_fluid():
+    x = [[2.5 * DX, 2.5 * DX, 2.5 * DX], [5.5 * DX, 5.5 * DX, 5.5 * DX]]
+    solver = make_dem(x, 0.3 * DX, fixed=[True, True])
+    fl = fluid.LBMSolver((8, 8, 8), units(), NU, velocity=(1e-3, 0, 0))
+    c = DemFluidDrag(solver, fl, closure="stokes", buoyancy=False)
+    sim = Simulation(dem=solver, fluid=fl, couplers=[c])
+    p0 = fluid_momentum(fl)[0]
+    sim.run(n_steps=50, progress=False)
+    np.testing.assert_array_equal(solver.arrays.v, 0.0)
+    np.testing.assert_allclose(solver.particles.positions, x, rtol=0, atol=1e-18)
+    assert 0 < fluid_momentum(fl)[0] < 0.99 * p0
+
+
+def test_fluid_momentum_matches_diagnostics_without_force():
+    fl = fluid.LBMSolver((6, 6, 6), units(), NU, velocity=(1e-3, -2e-3, 0))
+    m = fluid_momentum(fl)
+    diag = fl.diagnostics()
+    np.testing.assert_allclose(m, [diag["momentum_x"], diag["momentum_y"], diag["momentum_z"]],
+                               rtol=1e-12, atol=1e-22)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"closure": "stoke"}, "closure='stoke' is not a drag closure; choose one of stokes"),
+    ({"kernel_width": 0.5 * DX}, "kernel_width=5e-05 m is below the cell size"),
+])
+def test_bad_coupler_arguments(kwargs, match):
+    solver = make_dem([[4e-4, 4e-4, 4e-4]], 0.2 * DX)
+    fl = fluid.LBMSolver((8, 8, 8), units(), NU)
+    with pytest.raises((ClosureError, GridMappingError), match=match):
+        DemFluidDrag(solver, fl, **kwargs)
+
+
+def test_domains_that_do_not_match():
+    fl = fluid.LBMSolver((8, 8, 8), units(), NU)
+    wrong_period = make_dem([[4e-4, 4e-4, 4e-4]], 0.2 * DX, hi=(8 * DX, 8 * DX, 9 * DX))
+    with pytest.raises(GridMappingError, match="periodic axis z: DEM domain"):
+        DemFluidDrag(wrong_period, fl)
+    open_z = make_dem([[4e-4, 4e-4, 4e-4]], 0.2 * DX, periodic=(True, True, False))
+    with pytest.raises(GridMappingError, match="axis z is periodic in the fluid but not"):
+        DemFluidDrag(open_z, fl)
+    fl2d = fluid.LBMSolver((8, 8), units(), NU)
+    with pytest.raises(GridMappingError, match="needs a 3D lattice"):
+        DemFluidDrag(make_dem([[4e-4, 4e-4, 4e-4]], 0.2 * DX), fl2d)
+
+
+def test_particle_leaving_the_lattice_is_an_error():
+    solver = make_dem([[4e-4, 4e-4, 9e-4]], 0.2 * DX, periodic=(True, True, False))
+    fl = fluid.LBMSolver((8, 8, 8), units(), NU, periodic=(True, True, False))
+    c = DemFluidDrag(solver, fl)
+    with pytest.raises(GridMappingError, match="particle 0 .* outside the fluid lattice"):
+        c.exchange(fl.fixed_dt)
+
+
+@pytest.mark.verification
+@pytest.mark.parametrize("name", list(CASES))
+def test_verification_case(name):
+    records = CASES[name]()
+    assert records
+    for rec in records:
+        assert set(rec) == KEYS
+        assert rec["passed"], rec
+
+
+def test_bias_report_records():
+    recs = REPORTS["settling_bias"](cases=((0.2, 2.0),), n_steps=600)
+    assert set(recs[0]) == KEYS
+    assert 0.02 < recs[0]["value"] < 0.12  # about 0.66 d/w = 0.066
+
+
+def test_readme_snippet_runs():
+    text = DOC.read_text(encoding="utf-8")
+    block = re.search(r"## README snippet.*?```python\n(.*?)```", text, re.S).group(1)
+    namespace: dict = {}
+    exec(compile(block, str(DOC), "exec"), namespace)
+    assert namespace["rel_error"] < 0.05
