@@ -2,7 +2,7 @@
 
 Public API (see DESIGN.md): :class:`Material`, :class:`LinearSpringDashpot`,
 :class:`HertzMindlin`, :class:`Particles`, :class:`PlaneWall`,
-:class:`Domain`, :class:`DemSolver`, and the modules :mod:`dem.io`,
+:class:`MeshWall`, :class:`Domain`, :class:`DemSolver`, and the modules :mod:`dem.io`,
 :mod:`dem.restitution`, :mod:`dem.timestep`, :mod:`dem.neighbours`.
 All quantities are SI.
 """
@@ -11,6 +11,7 @@ from . import _config  # noqa: F401  (sets the threading layer first)
 from .contact_models import HertzMindlin, LinearSpringDashpot
 from .errors import DemInputError, SimulationDiverged, TimeStepError
 from .material import Material, PairProperties, mix
+from .mesh_wall import MeshWall
 from .particles import Particles
 from .solver import Contacts, DemSolver
 from .walls import Domain, PlaneWall
@@ -23,6 +24,7 @@ __all__ = [
     "HertzMindlin",
     "LinearSpringDashpot",
     "Material",
+    "MeshWall",
     "PairProperties",
     "Particles",
     "PlaneWall",

@@ -89,7 +89,7 @@ class DomainArrays(NamedTuple):
 class ParallelBuffers(NamedTuple):
     """Work arrays of the parallel force path (empty when it is not used).
 
-    t_start : (n + 1,) int64 and t_entry : (capacity,) int64 -- the transposed
+    t_start : (n + 1,) int64 and t_entry : (capacity,) int32 -- the transposed
     pair list (for each particle, the entries that name it as partner, in
     increasing row order); cursor : (n,) int64 work array; ef, et :
     (capacity, 3) float64 force and torque each entry gives its partner [N],
@@ -103,3 +103,55 @@ class ParallelBuffers(NamedTuple):
     et: np.ndarray
     row_f: np.ndarray
     row_t: np.ndarray
+
+
+class MeshArrays(NamedTuple):
+    """Triangle-mesh walls, all meshes concatenated (see :mod:`dem.mesh_wall`).
+
+    vert, vvel, vref : (nv, 3) float64 -- vertex positions [m], vertex
+    velocities [m/s] and positions at the last list build [m]; tri : (nt, 3)
+    int64 global vertex ids; tri_mesh : (nt,) int64 owning mesh; vstart :
+    (nm + 1,) int64 vertex range of each mesh; material, wall_id, motion :
+    (nm,) int64 -- material index, index in the solver's ``walls`` and motion
+    kind (0 static, 1 prescribed rigid, 2 vertices driven from outside);
+    lin_vel [m/s], ang_vel [rad/s], centre [m] : (nm, 3) rigid motion;
+    force [N], torque [N m] about ``centre`` : (nm, 3) on the mesh; work : (nm,)
+    cumulative work done by the mesh on the particles [J].
+    """
+
+    vert: np.ndarray
+    vvel: np.ndarray
+    vref: np.ndarray
+    tri: np.ndarray
+    tri_mesh: np.ndarray
+    vstart: np.ndarray
+    material: np.ndarray
+    wall_id: np.ndarray
+    motion: np.ndarray
+    lin_vel: np.ndarray
+    ang_vel: np.ndarray
+    centre: np.ndarray
+    force: np.ndarray
+    torque: np.ndarray
+    work: np.ndarray
+
+
+class MeshList(NamedTuple):
+    """Particle-triangle candidates, CSR by particle (``cols`` are triangle ids).
+
+    hist, roll as in :class:`WallList`; cd (cap,) distance centre-triangle [m],
+    cq (cap, 3) closest point [m], cb (cap, 3) its barycentric coordinates,
+    creg (cap,) int64 region of the closest point (0 face, 1-3 edge, 4-6
+    vertex), csrc (cap,) int64 the entry whose history a kept contact uses
+    (-1: no contact) -- work arrays of the contact selection.
+    """
+
+    start: np.ndarray
+    cols: np.ndarray
+    hist: np.ndarray
+    roll: np.ndarray
+    cd: np.ndarray
+    cq: np.ndarray
+    cb: np.ndarray
+    creg: np.ndarray
+    csrc: np.ndarray

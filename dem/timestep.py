@@ -90,6 +90,9 @@ def time_step_limits(solver) -> list[TimeStepLimit]:
             k = sel[np.argmin(p.mass[sel])]
             light[m] = int(k)
     wall_mats = set(int(x) for x in solver.wall_arrays.material)
+    meshes = getattr(solver, "meshes", None)
+    if meshes is not None:
+        wall_mats |= set(int(x) for x in meshes.arrays.material)
     if flags[K.F_LAW] == K.LAW_LINEAR:
         for a, ia in light.items():
             partners = [(b, light[b]) for b in light] + [(b, None) for b in wall_mats]

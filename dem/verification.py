@@ -594,3 +594,124 @@ def sweep(out_dir: Path) -> list[Path]:
     fig.savefig(png2, dpi=120)
     plt.close(fig)
     return [csv, png, png2]
+
+
+# --- triangle-mesh walls against the analytic plane ---------------------------------------
+
+def _run_pair(build, n_chunks: int, chunk: int):
+    """Run the same scene on a plane and on a mesh; return (samples plane, samples mesh).
+
+    ``build(mesh: bool) -> DemSolver``; each sample is (position, velocity,
+    total wall force on the particle, number of wall contacts) after a chunk.
+    """
+    out = []
+    for mesh in (False, True):
+        s = build(mesh)
+        dt = 0.5 * s.stable_dt()
+        xs, vs, fs, ns = [], [], [], []
+        for _ in range(n_chunks):
+            s.advance(dt, chunk)
+            c = s.contacts()
+            wall = c.j < 0
+            xs.append(s.particles.positions[0])
+            vs.append(s.particles.velocities[0])
+            fs.append(c.force[wall].sum(axis=0))
+            ns.append(int(wall.sum()))
+        out.append((np.array(xs), np.array(vs), np.array(fs), np.array(ns)))
+    return out
+
+
+def mesh_wall_rolling(tilt_deg: float = 20.0, cell: float = 0.4e-3, t_end: float = 0.05,
+                      offsets=(0.0, 0.37)) -> list[dict]:
+    """A sphere rolls down a plane: analytic :class:`PlaneWall` vs a fine :class:`MeshWall`.
+
+    The mesh is a grid of ``cell`` squares split along diagonals, in the plane;
+    the path starts ``offset * cell`` from a grid line (0: the contact runs
+    along edges and over vertices). The two trajectories agree to round-off
+    and the contact force shows no jump where the sphere crosses edges
+    (history moves with the contact). Reference: the plane run itself.
+    """
+    from .mesh_wall import MeshWall, rectangle_mesh
+
+    th = math.radians(tilt_deg)
+    n = np.array([math.sin(th), 0.0, math.cos(th)])
+    t_dir = np.array([math.cos(th), 0.0, -math.sin(th)])
+    mat = Material(2500.0, 5e7, 0.3, 0.5, 0.5, name="glass")
+    r = 1e-3
+    out = []
+    for off in offsets:
+        t0 = time.perf_counter()
+        start = n * r * 0.999 + np.array([0.0, off * cell, 0.0])
+        n_u = int(round(16e-3 / cell))
+        n_v = int(round(6e-3 / cell))
+        verts, tris = rectangle_mesh(-4e-3 * t_dir - 3e-3 * np.array([0, 1.0, 0]),
+                                     n_u * cell * t_dir, (0, n_v * cell, 0), n_u, n_v)
+
+        def build(mesh, start=start, verts=verts, tris=tris):
+            wall = MeshWall(verts, tris, mat) if mesh else PlaneWall((0, 0, 0), n, mat)
+            return DemSolver(Particles([start], r, mat), HertzMindlin(), [wall],
+                             gravity=(0, 0, -9.81))
+
+        s = build(True)
+        chunk = max(1, int(t_end / (0.5 * s.stable_dt()) / 500))
+        plane, mesh = _run_pair(build, 500, chunk)
+        travel = float((plane[0][-1] - start) @ t_dir)
+        dx = float(np.max(np.linalg.norm(mesh[0] - plane[0], axis=1)))
+        f_scale = float(np.max(np.linalg.norm(plane[2], axis=1)))
+        df = float(np.max(np.linalg.norm(mesh[2] - plane[2], axis=1)))
+        case = f"mesh_wall_rolling_offset{off:g}"
+        out += [
+            _record(case, "position_difference_over_radius", dx / r, 0.0, 1e-9, t0,
+                    travel_m=travel, triangles=len(tris), cell_m=cell),
+            _record(case, "force_difference_over_max_force", df / f_scale, 0.0, 1e-6, t0),
+            _record(case, "max_wall_contacts", float(mesh[3].max()), 1.0, 0.0, t0),
+            _record(case, "rolled_distance_m", travel,
+                    0.5 * 5.0 / 7.0 * 9.81 * math.sin(th) * (500 * chunk * 0.5
+                                                          * s.stable_dt()) ** 2, 0.05, t0),
+        ]
+    return out
+
+
+def mesh_wall_vertex_drop(n_fan: int = 8, offsets=((0.0, 0.0), (3e-10, 1e-10), (1e-4, 0.0)),
+                          speed: float = 0.5) -> list[dict]:
+    """A sphere dropped on the shared vertex of ``n_fan`` flat triangles rebounds as on a plane.
+
+    Offsets [m] put the impact exactly on the vertex, within round-off of it,
+    and on an edge. Measured: the restitution (rebound over impact speed)
+    against the plane's, and the number of contacts (one).
+    """
+    from .mesh_wall import MeshWall
+
+    mat = Material(2500.0, 5e7, 0.3, 0.5, 0.5, name="glass")
+    r = 1e-3
+    ang = 2.0 * math.pi * np.arange(n_fan) / n_fan
+    verts = np.vstack([[0.0, 0.0, 0.0], np.stack([5e-3 * np.cos(ang), 5e-3 * np.sin(ang),
+                                                  np.zeros(n_fan)], 1)])
+    tris = np.array([[0, 1 + k, 1 + (k + 1) % n_fan] for k in range(n_fan)])
+    out = []
+    for ox, oy in offsets:
+        t0 = time.perf_counter()
+
+        def build(mesh, ox=ox, oy=oy):
+            wall = MeshWall(verts, tris, mat) if mesh else PlaneWall((0, 0, 0), (0, 0, 1), mat)
+            return DemSolver(Particles([[ox, oy, 1.02 * r]], r, mat,
+                                       velocities=[[0, 0, -speed]]),
+                             HertzMindlin(), [wall], expected_speed=speed)
+
+        s = build(False)
+        t_c = 4 * 0.02 * r / speed
+        chunk = max(1, int(t_c / (0.5 * s.stable_dt()) / 400))
+        plane, mesh = _run_pair(build, 400, chunk)
+        e_plane = plane[1][-1, 2] / speed
+        e_mesh = mesh[1][-1, 2] / speed
+        case = f"mesh_wall_vertex_drop_{ox:g}_{oy:g}"
+        out += [
+            _record(case, "restitution", e_mesh, e_plane, 1e-9, t0, restitution_material=0.5,
+                    triangles_at_vertex=n_fan),
+            _record(case, "max_wall_contacts", float(mesh[3].max()), 1.0, 0.0, t0),
+        ]
+    return out
+
+
+CASES["mesh_wall_rolling"] = mesh_wall_rolling
+CASES["mesh_wall_vertex_drop"] = mesh_wall_vertex_drop
