@@ -494,18 +494,27 @@ class DemSolver:
         self._status[:] = 0
 
     def _check_initial_overlap(self, limit: float) -> None:
-        c = self.contacts()
-        pairs = c.j >= 0
-        if not np.any(pairs):
+        # plain NumPy over the pair list: no kernel to compile at start-up
+        pl = self.lists.pairs
+        m = int(pl.start[-1])
+        if m == 0:
             return
-        r = self.particles.radii
-        frac = c.overlap[pairs] / np.minimum(r[c.i[pairs]], r[c.j[pairs]])
+        p = self.arrays
+        i = np.repeat(np.arange(self.n_particles), np.diff(pl.start))
+        j = pl.nbr[:m].astype(np.int64)
+        d = p.x[i] - p.x[j]
+        length = self.domain_arrays.length
+        periodic = self.domain_arrays.periodic
+        d[:, periodic] -= length[periodic] * np.round(d[:, periodic] / length[periodic])
+        overlap = p.radius[i] + p.radius[j] - np.linalg.norm(d, axis=1)
+        frac = overlap / np.minimum(p.radius[i], p.radius[j])
         k = int(np.argmax(frac))
         if frac[k] > limit:
+            a, b = sorted((int(self.ids[i[k]]), int(self.ids[j[k]])))
             raise DemInputError(
-                f"particles {int(c.i[pairs][k])} and {int(c.j[pairs][k])} overlap by "
-                f"{frac[k]:.3g} of the smaller radius at start; max_initial_overlap={limit:g}. "
-                "Space the particles (dem.packing) or raise max_initial_overlap"
+                f"particles {a} and {b} overlap by {frac[k]:.3g} of the smaller radius at "
+                f"start; max_initial_overlap={limit:g}. Space the particles (dem.packing) or "
+                "raise max_initial_overlap"
             )
 
     # --- output --------------------------------------------------------------------
