@@ -19,7 +19,8 @@ it:
    weight nor its hydrostatic pressure);
 4. gives each free particle the time average over DT of the drag of the
    exact exponential relaxation under constant ``u_f``, ``beta_p`` and
-   ``F_o = m g + F_b``:
+   ``F_o = m g + F_b + F_c`` (``F_c`` the contact and wall forces of the
+   current state, so that a particle resting on others feels the full drag):
 
        v_inf = u_f + F_o / beta_p,    a = beta_p DT / m,
        F_drag = beta_p (v_inf - v) (1 - exp(-a)) / a - F_o,
@@ -38,6 +39,11 @@ it:
    in its one step: momentum of fluid plus particles is conserved in a closed
    periodic box without gravity.
 
+The reaction is explicit in the fluid: the fluid sharing the kernel with a
+particle has the mass ``m_f = rho_f V_p / phi_p`` and the exchange stops with
+:class:`FluidStiffnessError` where ``beta_p DT / m_f`` exceeds
+``max_fluid_stiffness`` (dense beds of particles much smaller than a cell).
+
 Dilute model: the fluid does not see the particles' volume (no
 volume-averaged LBM); ``u_f`` is the LBM velocity, taken as the interstitial
 velocity, and the porosity only enters the closures.
@@ -52,7 +58,11 @@ import numpy as np
 from .drag import get_closure
 from .porosity import GridMappingError, LatticeGrid, ParticleGridMap
 
-__all__ = ["DemFluidDrag", "fluid_momentum"]
+__all__ = ["DemFluidDrag", "FluidStiffnessError", "fluid_momentum"]
+
+
+class FluidStiffnessError(RuntimeError):
+    """The explicit drag reaction would make the fluid diverge (dense, fine particles)."""
 
 
 def fluid_momentum(fluid_solver) -> np.ndarray:
@@ -99,6 +109,9 @@ class DemFluidDrag:
     eps_min : float [-]
         Porosity floor used in the closures (default 0.1): a narrow kernel on a
         dense packing can put more than a cell's volume of solid in a cell.
+    max_fluid_stiffness : float [-]
+        Largest ``beta_p DT phi_p / (rho_f V_p)`` accepted (default 1): the
+        reaction on the fluid is explicit (see :class:`FluidStiffnessError`).
 
     Attributes
     ----------
@@ -122,7 +135,8 @@ class DemFluidDrag:
 
     def __init__(self, dem_solver, fluid_solver, closure="di_felice",
                  kernel_width: float | None = None, buoyancy: bool = True,
-                 origin=(0.0, 0.0, 0.0), eps_min: float = 0.1):
+                 origin=(0.0, 0.0, 0.0), eps_min: float = 0.1,
+                 max_fluid_stiffness: float = 1.0):
         self.closure = get_closure(closure)
         self.closure_name = closure if isinstance(closure, str) else getattr(
             closure, "__name__", "custom")
@@ -141,6 +155,7 @@ class DemFluidDrag:
         self.mapping = ParticleGridMap(grid, kernel_width)
         self.buoyancy = bool(buoyancy)
         self.eps_min = float(eps_min)
+        self.max_fluid_stiffness = float(max_fluid_stiffness)
         self.rho_f = float(units.density)
         self.mu = self.rho_f * float(fluid_solver.viscosity)
         n = dem_solver.n_particles
@@ -190,6 +205,8 @@ class DemFluidDrag:
         ------
         GridMappingError
             A particle outside the lattice on a non-periodic axis.
+        FluidStiffnessError
+            The explicit reaction on the fluid would diverge (dense, fine particles).
         """
         dt = float(dt)
         p = self.dem.arrays
@@ -198,7 +215,8 @@ class DemFluidDrag:
         vol = math.pi / 6.0 * d**3
         st = self.mapping.stencil(x, ids=self.dem.ids)
         self.solid_fraction = self.mapping.solid_fraction(st, vol)
-        eps = np.clip(1.0 - self.mapping.interpolate(st, self.solid_fraction), self.eps_min, 1.0)
+        phi_p = self.mapping.interpolate(st, self.solid_fraction)
+        eps = np.clip(1.0 - phi_p, self.eps_min, 1.0)
         self._porosity_p = eps
         u_f = self.mapping.interpolate(st, self.fluid.velocity)
         slip = u_f - v
@@ -212,7 +230,9 @@ class DemFluidDrag:
         else:
             f_pg = np.zeros_like(x)
             f_b = f_pg
-        f_o = mass[:, None] * g[None, :] + f_b
+        # known non-drag forces on the particle over the step: gravity, F_b, and the
+        # contact and wall forces of the current state (p.f holds contacts + m g + external)
+        f_o = p.f - p.ext_f + f_b
         a = beta * dt / mass
         with np.errstate(invalid="ignore", divide="ignore"):
             relax = np.where(a > 1e-12, -np.expm1(-a) / a, 1.0 - 0.5 * a)
@@ -221,6 +241,7 @@ class DemFluidDrag:
         fixed = ~free
         if fixed.any():
             drag[fixed] = beta[fixed, None] * slip[fixed]
+        self._check_fluid_stiffness(beta, vol, phi_p, dt)
         self.drag = drag
         self.dem.set_external(forces=drag + f_b, solver_order=True)
         reaction = -(drag + f_pg)
@@ -230,6 +251,28 @@ class DemFluidDrag:
         self.mapping.spread(st, reaction, out=field)
 
     # --- protocol extras --------------------------------------------------------------
+    def _check_fluid_stiffness(self, beta, vol, phi_p, dt) -> None:
+        """Stop when the explicit reaction on the fluid would be unstable.
+
+        The fluid sharing the kernel with particle p has the mass
+        ``m_f = rho_f V_p / phi_p`` (the dilute LBM fills every cell; for one
+        particle alone this is rho_f V_cell / sum_c W^2). The reaction is explicit
+        in the fluid, so its slip is multiplied by ``1 - beta_p DT / m_f`` per step
+        (lumped estimate): above ``max_fluid_stiffness`` the exchange oscillates
+        and diverges.
+        """
+        stiff = beta * dt * phi_p / (self.rho_f * vol)
+        k = int(np.argmax(stiff)) if stiff.size else 0
+        if stiff.size and stiff[k] > self.max_fluid_stiffness:
+            pid = int(self.dem.ids[k])
+            raise FluidStiffnessError(
+                f"particle {pid}: beta_p DT / m_f = {stiff[k]:.3g} > max_fluid_stiffness="
+                f"{self.max_fluid_stiffness:g} (solid fraction {phi_p[k]:.3g}, d = "
+                f"{2 * (3 * vol[k] / (4 * math.pi)) ** (1 / 3):.3g} m): the drag reaction is "
+                "explicit in the fluid and would diverge in this dense region; reduce the "
+                "fluid step (tau closer to 1/2, or a finer lattice: DT ~ dx^2) or the solid "
+                "fraction (an implicit fluid-side drag is not implemented yet)")
+
     def diagnostics(self) -> dict[str, float]:
         """Total drag on the particles [N], porosity range at the particles [-]."""
         tot = self.drag.sum(axis=0)

@@ -14,7 +14,7 @@ import pytest
 import dem
 import fluid
 from coupling import Simulation
-from coupling.dem_fluid import DemFluidDrag, fluid_momentum
+from coupling.dem_fluid import DemFluidDrag, FluidStiffnessError, fluid_momentum
 from coupling.drag import ClosureError
 from coupling.porosity import GridMappingError
 from coupling.verification import CASES, REPORTS
@@ -85,7 +85,7 @@ def test_stiff_particle_reaches_its_exact_terminal_velocity_under_gravity():
     solver.advance(dt, 1)
     vol = math.pi / 6 * d**3
     v_t = (solver.arrays.mass[0] - RHO * vol) * g[2] / (3 * math.pi * RHO * NU * d)
-    # fluid at rest: v(DT) = v_t (1 - exp(-100)) to round-off
+    # fluid at rest: v(DT) = v_t (1 - exp(-100)) to round-off (contacts: none)
     assert float(solver.arrays.v[0, 2]) == pytest.approx(v_t, rel=1e-10)
 
 
@@ -100,6 +100,32 @@ def test_fixed_particles_stay_and_slow_the_fluid():
     np.testing.assert_array_equal(solver.arrays.v, 0.0)
     np.testing.assert_allclose(solver.particles.positions, x, rtol=0, atol=1e-18)
     assert 0 < fluid_momentum(fl)[0] < 0.99 * p0
+
+
+def test_dense_bed_of_fine_particles_stops_with_a_named_cause():
+    """8 fixed particles of d = 0.46 dx per cell (phi = 0.41): beta DT/m_f = 33."""
+    s = DX / 2
+    g1 = (np.arange(8) + 0.5) * s
+    x = np.stack(np.meshgrid(g1, g1, g1, indexing="ij"), -1).reshape(-1, 3)
+    solver = make_dem(x, 0.46 * s, n=4, fixed=np.ones(len(x), bool))
+    fl = fluid.LBMSolver((4, 4, 4), units(), NU, velocity=(1e-4, 0, 0))
+    c = DemFluidDrag(solver, fl, closure="gidaspow", kernel_width=1.5 * DX)
+    with pytest.raises(FluidStiffnessError, match=r"particle \d+: beta_p DT / m_f = 3\d\."):
+        c.exchange(fl.fixed_dt)
+
+
+def test_resting_particle_feels_the_full_drag():
+    """A particle held by a contact (here: the contact force stands in F_o) gets
+    beta (u - v), not the relaxation average of a free particle."""
+    dt = units().dt
+    d = math.sqrt(18 * RHO * NU * dt / (100 * 2000.0))
+    solver = make_dem([[4.3 * DX, 4.1 * DX, 3.8 * DX]], 0.5 * d)
+    fl = fluid.LBMSolver((8, 8, 8), units(), NU, velocity=(1e-3, 0, 0))
+    c = DemFluidDrag(solver, fl, closure="stokes", buoyancy=False)
+    beta = 3 * math.pi * RHO * NU * d
+    solver.arrays.f[0] = (-beta * 1e-3, 0, 0)  # a contact holding the particle against the flow
+    c.exchange(dt)
+    np.testing.assert_allclose(c.drag[0], (beta * 1e-3, 0, 0), rtol=1e-9)
 
 
 def test_fluid_momentum_matches_diagnostics_without_force():
