@@ -765,10 +765,10 @@ def dense_model() -> HertzMindlin:
     return HertzMindlin(tangential_damping_ratio=0.0)
 
 
-def dense_material() -> Material:
+def dense_material(friction: float = DENSE_MU) -> Material:
     """Unit density, E = 1e7, nu = 0.3, e = 0.5, mu = 0.5 [lj units]."""
     return Material(density=1.0, youngs_modulus=DENSE_E, poisson_ratio=DENSE_NU,
-                    restitution=DENSE_RESTITUTION, friction=DENSE_MU, name="dense")
+                    restitution=DENSE_RESTITUTION, friction=friction, name="dense")
 
 
 def _dense_initial(n_particles: int, size_ratio: float, seed: int) -> dict[str, np.ndarray]:
@@ -778,8 +778,9 @@ def _dense_initial(n_particles: int, size_ratio: float, seed: int) -> dict[str, 
     [0.5, 0.7]). The box is 80 x 40 laterally at full size (32000 spheres,
     a bed about 12 diameters deep), scaled with ``sqrt(n_particles / 32000)``.
     Monodisperse (``size_ratio`` 1): unit spheres on a lattice of spacing
-    1.03. Bidisperse: diameters 1 and ``size_ratio`` with equal total
-    volumes, the large spheres on their own lattice below the small ones.
+    1.03 with a uniform jitter of +-0.01 on each coordinate. Bidisperse:
+    diameters 1 and ``size_ratio`` with equal total volumes, the large
+    spheres on their own lattice below the small ones.
     Velocities are normal with standard deviation 1 (to break the lattice).
     """
     rng = np.random.default_rng(seed)
@@ -826,9 +827,10 @@ def _dense_initial(n_particles: int, size_ratio: float, seed: int) -> dict[str, 
             "box_hi": np.array([lx, ly, float(pos[:, 2].max() + size_ratio)])}
 
 
-def build_dense(state: dict[str, np.ndarray], gravity: float = 1.0) -> DemSolver:
+def build_dense(state: dict[str, np.ndarray], gravity: float = 1.0,
+                friction: float = DENSE_MU) -> DemSolver:
     """Hertz-Mindlin solver of a dense-packing state (frozen floor, lateral periodicity)."""
-    particles = Particles(state["positions"], 0.5 * state["diameters"], dense_material(),
+    particles = Particles(state["positions"], 0.5 * state["diameters"], dense_material(friction),
                           velocities=state["velocities"],
                           angular_velocities=state.get("angular_velocities"),
                           fixed=state["fixed"])
@@ -843,16 +845,20 @@ SETTLE_STAGES = ((10.0, 8000, 0), (3.0, 1000, 100), (1.0, 2000, 100))
 
 def settled_packing(n_particles: int = 32000, size_ratio: float = 1.0, seed: int = 7,
                     cache_dir: str | os.PathLike | None = None,
-                    stages: tuple = SETTLE_STAGES) -> dict[str, np.ndarray]:
+                    stages: tuple = SETTLE_STAGES,
+                    settle_friction: float = 0.0) -> dict[str, np.ndarray]:
     """A packing settled at rest under gravity 1, cached as ``.npz``.
 
     The loose lattice of :func:`_dense_initial` settles in ``stages`` of
     ``(gravity, steps, quench_every)`` at dt = 1e-4: first under a strong
     gravity (to settle in fewer steps), then under decreasing ones with the
     velocities zeroed every ``quench_every`` steps (0: never); the final
-    velocities are zeroed. The result is cached in ``cache_dir`` (default: a
-    ``grainlab_bench`` folder in the system temporary directory), keyed by
-    the arguments.
+    velocities are zeroed. The settle is frictionless by default
+    (``settle_friction``; a frictionless equilibrium stays one when friction
+    is switched on). Known limitation: the packings it gives are loose (about
+    3 contacts per particle, not the 6 of a compacted bed). The
+    result is cached in ``cache_dir`` (default: a ``grainlab_bench`` folder
+    in the system temporary directory), keyed by the arguments.
 
     Returns
     -------
@@ -864,12 +870,13 @@ def settled_packing(n_particles: int = 32000, size_ratio: float = 1.0, seed: int
     folder = Path(cache_dir) if cache_dir else Path(tempfile.gettempdir()) / "grainlab_bench"
     folder.mkdir(parents=True, exist_ok=True)
     tag = "_".join(f"{g:g}-{n}-{q}" for g, n, q in stages)
-    path = folder / f"packing_n{n_particles}_r{size_ratio:g}_s{seed}_{tag}_v2.npz"
+    path = folder / (f"packing_n{n_particles}_r{size_ratio:g}_s{seed}_{tag}"
+                     f"_mu{settle_friction:g}_v3.npz")
     if path.is_file():
         with np.load(path) as z:
             return {k: z[k] for k in z.files}
     state = _dense_initial(n_particles, size_ratio, seed)
-    solver = build_dense(state, gravity=stages[0][0])
+    solver = build_dense(state, gravity=stages[0][0], friction=settle_friction)
     zeros = np.zeros((solver.n_particles, 3))
     for gravity, steps, quench in stages:
         solver.gravity[:] = (0.0, 0.0, -gravity)
@@ -1041,9 +1048,12 @@ def run_dense(threads: int = 1, n_steps: int = 1000, repeats: int = 5,
 
 
 def run_bidisperse(threads: int = 1, n_steps: int = 500, repeats: int = 3,
-                   n_particles: int = 32000, size_ratio: float = 5.0, lammps: bool = False,
+                   n_particles: int = 8000, size_ratio: float = 5.0, lammps: bool = False,
                    cache_dir: str | os.PathLike | None = None) -> list[dict]:
     """Dense 1:``size_ratio`` bidisperse packing; cost per particle against monodisperse.
+
+    8000 spheres by default (about 60 large ones), so that settling both
+    packings fits a few minutes on 2 cores; the figure is a ratio per particle.
 
     Equal total volumes of small (d = 1) and large (d = ``size_ratio``)
     spheres, settled at rest (cached), Hertz-Mindlin as :func:`run_dense`.
