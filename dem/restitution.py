@@ -36,8 +36,6 @@ import math
 from functools import lru_cache
 
 import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.optimize import brentq
 
 from .errors import DemInputError
 
@@ -102,6 +100,8 @@ def restitution_of(law: str, zeta: float, clamp: bool) -> float:
     force_zero.terminal = True
     force_zero.direction = -1
 
+    from scipy.integrate import solve_ivp  # imported here: it costs 0.4 s at start-up
+
     events = [overlap_zero, force_zero] if clamp else [overlap_zero]
     sol = solve_ivp(
         _rhs(law, zeta), (0.0, 200.0), (0.0, 1.0), method="DOP853",
@@ -144,6 +144,8 @@ def damping_ratio(law: str, restitution: float, clamp: bool) -> float:
     if law == "linear" and not clamp:
         ln_e = math.log(e)
         return -ln_e / math.sqrt(math.pi**2 + ln_e**2)
+    from scipy.optimize import brentq
+
     hi = 0.5
     while restitution_of(law, hi, clamp) > e:
         hi *= 2.0
@@ -172,6 +174,8 @@ def contact_time_factor(law: str, zeta: float, clamp: bool) -> float:
 
     force_zero.terminal = True
     force_zero.direction = -1
+    from scipy.integrate import solve_ivp
+
     sol = solve_ivp(
         _rhs(law, zeta), (0.0, 200.0), (0.0, 1.0), method="DOP853",
         rtol=1e-11, atol=1e-13, events=[overlap_zero, force_zero] if clamp else [overlap_zero],
