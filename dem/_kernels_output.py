@@ -75,14 +75,13 @@ def fill_contacts(p, nl, wl, walls, dom, flags, params, dt, ci, cj, point, norma
                 continue
             n0, n1, n2 = d[0] / r, d[1] / r, d[2] / r
             delta = rs - r
-            mi = p.mass[i]
-            mj = p.mass[j]
-            ii = 1.4 * mi * p.radius[i] ** 2
-            ij = 1.4 * mj * p.radius[j] ** 2
+            imi = p.inv_mass[i]
+            imj = p.inv_mass[j]
             arm_i = p.radius[i] - 0.5 * delta
             res = contact_force(flags, params, p.material[i], p.material[j], n0, n1, n2, delta,
-                                p.radius[i] * p.radius[j] / rs, mi * mj / (mi + mj),
-                                ii * ij / (ii + ij), arm_i, p.radius[j] - 0.5 * delta,
+                                p.radius[i] * p.radius[j] / rs, 1.0 / (imi + imj),
+                                1.4 / (imi / p.radius[i] ** 2 + imj / p.radius[j] ** 2), arm_i,
+                                p.radius[j] - 0.5 * delta,
                                 v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
                                 (w[i, 0], w[i, 1], w[i, 2]), (w[j, 0], w[j, 1], w[j, 2]),
                                 hist, roll, k, dt, False)

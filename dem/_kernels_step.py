@@ -54,8 +54,8 @@ _ZERO12 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 # inlined at the IR level: a call would pass the array groups by value and update
 # the reference count of every array in them, per list entry
 @njit(inline="always", **HOT)
-def _pair_contact(x, v, w, radius, mass, material, nbr, hist, roll, box, flags, params, i, k,
-                  dt, update, max_overlap, status):
+def _pair_contact(x, v, w, radius, inv_mass, material, nbr, hist, roll, box, flags, params, i,
+                  k, dt, update, max_overlap, status):
     """Contact of list entry ``k`` (row ``i``): ``(touching, result of contact_force)``.
 
     ``box`` = (periodic x, y, z, half lengths x, y, z, lengths x, y, z), loaded
@@ -85,17 +85,15 @@ def _pair_contact(x, v, w, radius, mass, material, nbr, hist, roll, box, flags, 
     delta = rsum - r
     if delta > max_overlap * min(ri, rj):
         _flag(status, OVERLAP, i, j)
-    mi = mass[i]
-    mj = mass[j]
+    # frozen particles have inv_mass 0: they act as bodies of infinite mass
+    im_sum = inv_mass[i] + inv_mass[j]
     i_roll = 0.0
     if roll.shape[0] > 0:
-        ii = mi * ri * ri * 1.4
-        ij = mj * rj * rj * 1.4
-        i_roll = ii * ij / (ii + ij)
+        i_roll = 1.4 / (inv_mass[i] / (ri * ri) + inv_mass[j] / (rj * rj))
     need_r_eff = flags[F_LAW] == LAW_HERTZ or flags[F_ROLLING] != ROLL_NONE
     res = contact_force(
         flags, params, material[i], material[j], d0 * rinv, d1 * rinv, d2 * rinv, delta,
-        ri * rj / rsum if need_r_eff else 0.0, mi * mj / (mi + mj), i_roll, ri - 0.5 * delta,
+        ri * rj / rsum if need_r_eff else 0.0, 1.0 / im_sum, i_roll, ri - 0.5 * delta,
         rj - 0.5 * delta,
         v[i, 0] - v[j, 0], v[i, 1] - v[j, 1], v[i, 2] - v[j, 2],
         (w[i, 0], w[i, 1], w[i, 2]), (w[j, 0], w[j, 1], w[j, 2]), hist, roll, k, dt,
@@ -126,7 +124,7 @@ def pair_forces(p, nl, dom, flags, params, dt, update, max_overlap, status):
     f = p.f
     t = p.t
     radius = p.radius
-    mass = p.mass
+    inv_mass = p.inv_mass
     length = dom.length
     half = dom.half
     periodic = dom.periodic
@@ -142,7 +140,7 @@ def pair_forces(p, nl, dom, flags, params, dt, update, max_overlap, status):
         xi1 = x[i, 1]
         xi2 = x[i, 2]
         ri = radius[i]
-        mi = mass[i]
+        imi = inv_mass[i]
         mat_i = p.material[i]
         vi0 = v[i, 0]
         vi1 = v[i, 1]
@@ -198,14 +196,12 @@ def pair_forces(p, nl, dom, flags, params, dt, update, max_overlap, status):
             delta = rsum - r
             if delta > max_overlap * min(ri, rj):
                 _flag(status, OVERLAP, i, j)
-            mj = mass[j]
-            m_eff = mi * mj / (mi + mj)
+            # frozen particles have inv_mass 0: they act as bodies of infinite mass
+            m_eff = 1.0 / (imi + inv_mass[j])
             r_eff = ri * rj / rsum if need_r_eff else 0.0
             i_roll = 0.0
             if need_inertia:
-                ii = mi * ri * ri * 1.4
-                ij = mj * rj * rj * 1.4
-                i_roll = ii * ij / (ii + ij)
+                i_roll = 1.4 / (imi / (ri * ri) + inv_mass[j] / (rj * rj))
             res = contact_force(
                 flags, params, mat_i, p.material[j], nx, ny, nz, delta, r_eff, m_eff, i_roll,
                 ri - 0.5 * delta, rj - 0.5 * delta,
@@ -257,7 +253,7 @@ def pair_forces_parallel(p, nl, tl, dom, flags, params, dt, update, max_overlap,
     v = p.v
     w = p.w
     radius = p.radius
-    mass = p.mass
+    inv_mass = p.inv_mass
     material = p.material
     start = nl.start
     nbr = nl.nbr
@@ -276,8 +272,9 @@ def pair_forces_parallel(p, nl, tl, dom, flags, params, dt, update, max_overlap,
         dtt = 0.0
         dr = 0.0
         for k in range(start[i], start[i + 1]):
-            touching, res = _pair_contact(x, v, w, radius, mass, material, nbr, hist, roll, box,
-                                          flags, params, i, k, dt, update, max_overlap, status)
+            touching, res = _pair_contact(x, v, w, radius, inv_mass, material, nbr, hist, roll,
+                                          box, flags, params, i, k, dt, update, max_overlap,
+                                          status)
             ef[k, 0] = -res[0]
             ef[k, 1] = -res[1]
             ef[k, 2] = -res[2]

@@ -265,7 +265,8 @@ class DemSolver:
             t=np.zeros((n, 3)),
             radius=particles.radii.copy(),
             mass=particles.masses.copy(),
-            inv_mass=1.0 / particles.masses,
+            # frozen particles: infinite mass in contacts (as LAMMPS with fix freeze)
+            inv_mass=np.where(particles.fixed, 0.0, 1.0 / particles.masses),
             inv_inertia=1.0 / particles.inertia,
             material=particles.material_index.copy(),
             free=~particles.fixed,
