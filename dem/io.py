@@ -39,11 +39,21 @@ def _section(lines: list[str], name: str, n: int, n_cols: int) -> np.ndarray | N
             while len(rows) < n and q < len(lines):
                 s = lines[q].split("#")[0].split()
                 q += 1
+                if s and s[0][0].isalpha():
+                    break  # the next section starts
                 if s:
                     rows.append(s[:n_cols])
             if len(rows) < n:
                 raise DemInputError(f"section {name} has {len(rows)} rows; header says {n}")
-            return np.array(rows, dtype=np.float64)
+            widths = {len(r) for r in rows}
+            if len(widths) != 1:
+                raise DemInputError(
+                    f"section {name} has rows of {sorted(widths)} columns; expected one width"
+                )
+            try:
+                return np.array(rows, dtype=np.float64)
+            except ValueError as exc:
+                raise DemInputError(f"section {name} has a non-numeric entry: {exc}") from exc
     return None
 
 

@@ -128,3 +128,16 @@ def test_write_particles_is_readable_by_meshio(tmp_path):
     expected = np.zeros((3, 3))
     expected[~fixed, 2] = -9.81 * m[~fixed]
     np.testing.assert_allclose(pd["force"], expected, rtol=1e-12)
+
+
+def test_header_count_too_large_with_velocities(tmp_path):
+    from dem.errors import DemInputError
+    from dem.io import read_lammps_data
+
+    text = ("LAMMPS data\n\n3 atoms\n1 atom types\n0 1 xlo xhi\n0 1 ylo yhi\n0 1 zlo zhi\n\n"
+            "Atoms\n\n1 1 1.0 1.0 0.1 0.1 0.1\n2 1 1.0 1.0 0.5 0.5 0.5\n\n"
+            "Velocities\n\n1 0 0 0 0 0 0\n2 0 0 0 0 0 0\n")
+    path = tmp_path / "short.data"
+    path.write_text(text)
+    with pytest.raises(DemInputError, match="Atoms has 2 rows; header says 3"):
+        read_lammps_data(path)
