@@ -94,7 +94,7 @@ def closest_point(px, py, pz, ax, ay, az, bx, by, bz, cx, cy, cz):
             1.0 - v - w, v, w, 0)
 
 
-@njit(**HOT)
+@njit(inline="always", **HOT)
 def _tri_closest(px, py, pz, vert, tri, t):
     a = tri[t, 0]
     b = tri[t, 1]
@@ -176,12 +176,12 @@ def build_mesh_list(x, radius, fixed, vert, tri, lo, inv_cell, ncell, cell_start
     return start[n]
 
 
-@njit(**HOT)
+@njit(inline="always", **HOT)
 def _has_vertex(tri, t, g):
     return tri[t, 0] == g or tri[t, 1] == g or tri[t, 2] == g
 
 
-@njit(**HOT)
+@njit(inline="always", **HOT)
 def _class(region):
     if region == 0:
         return 0
@@ -190,7 +190,7 @@ def _class(region):
     return 2
 
 
-@njit(**HOT)
+@njit(inline="always", **HOT)
 def _has_history(hist, roll, k):
     nz = hist[k, 0] != 0.0 or hist[k, 1] != 0.0 or hist[k, 2] != 0.0
     if roll.shape[0] > 0:
@@ -198,22 +198,17 @@ def _has_history(hist, roll, k):
     return nz
 
 
-@njit(**HOT)
-def select_row(i, xi0, xi1, xi2, ri, ml, vert, tri, tri_mesh):
+@njit(inline="always", **HOT)
+def select_row(i, xi0, xi1, xi2, ri, start, cols, hist, roll, cd, cq, cb, creg, csrc, vert, tri,
+               tri_mesh):
     """Choose the contacts of particle ``i`` among its candidate triangles (module docstring).
 
-    Writes ``ml.cd``, ``ml.cq``, ``ml.cb``, ``ml.creg`` for the row and sets
-    ``ml.csrc[k]`` to the history entry of each kept contact (``k`` itself, or
-    the entry its history moves from), -1 for the others. Returns the number
-    of kept contacts.
+    Arrays are those of :class:`dem._arrays.MeshList` and
+    :class:`dem._arrays.MeshArrays`. Writes ``cd``, ``cq``, ``cb``, ``creg``
+    for the row and sets ``csrc[k]`` to the history entry of each kept contact
+    (``k`` itself, or the entry its history moves from), -1 for the others.
+    Returns the number of kept contacts.
     """
-    start = ml.start
-    cols = ml.cols
-    cd = ml.cd
-    cq = ml.cq
-    cb = ml.cb
-    creg = ml.creg
-    csrc = ml.csrc
     k0 = start[i]
     k1 = start[i + 1]
     touching = 0
@@ -278,8 +273,6 @@ def select_row(i, xi0, xi1, xi2, ri, ml, vert, tri, tri_mesh):
                 csrc[k] = k
                 kept += 1
     # history moves with a contact that passes to a neighbouring triangle
-    hist = ml.hist
-    roll = ml.roll
     for k in range(k0, k1):
         if csrc[k] != k or _has_history(hist, roll, k):
             continue
@@ -302,12 +295,10 @@ def select_row(i, xi0, xi1, xi2, ri, ml, vert, tri, tri_mesh):
 
 
 @njit(**HOT)
-def _contact_geometry(xi0, xi1, xi2, ml, vert, tri, k):
+def _contact_normal(xi0, xi1, xi2, d, q0, q1, q2, vert, tri, t):
     """Unit normal from the closest point to the centre (face normal if the centre is on it)."""
-    d = ml.cd[k]
     if d > 0.0:
-        return (xi0 - ml.cq[k, 0]) / d, (xi1 - ml.cq[k, 1]) / d, (xi2 - ml.cq[k, 2]) / d
-    t = ml.cols[k]
+        return (xi0 - q0) / d, (xi1 - q1) / d, (xi2 - q2) / d
     a = tri[t, 0]
     b = tri[t, 1]
     c = tri[t, 2]
@@ -321,31 +312,19 @@ def _contact_geometry(xi0, xi1, xi2, ml, vert, tri, k):
 
 
 @njit(**HOT)
-def _mesh_contact(p, ml, mesh, flags, params, i, k, idx, dt, update):
-    """Force of the kept contact in entry ``k`` (history row ``idx``): (normal, result)."""
-    x = p.x
-    v = p.v
-    w = p.w
-    t = ml.cols[k]
-    m = mesh.tri_mesh[t]
-    ri = p.radius[i]
-    mi = p.mass[i]
-    nx, ny, nz = _contact_geometry(x[i, 0], x[i, 1], x[i, 2], ml, mesh.vert, mesh.tri, k)
-    vw = [0.0, 0.0, 0.0]
-    for c in range(3):
-        g = mesh.tri[t, c]
-        bc = ml.cb[k, c]
-        for a in range(3):
-            vw[a] += bc * mesh.vvel[g, a]
-    wj = (0.0, 0.0, 0.0)
-    if mesh.motion[m] == 1:
-        wj = (mesh.ang_vel[m, 0], mesh.ang_vel[m, 1], mesh.ang_vel[m, 2])
-    res = contact_force(
-        flags, params, p.material[i], mesh.material[m], nx, ny, nz, ri - ml.cd[k], ri, mi,
-        1.4 * mi * ri * ri, ml.cd[k], 0.0, v[i, 0] - vw[0], v[i, 1] - vw[1], v[i, 2] - vw[2],
-        (w[i, 0], w[i, 1], w[i, 2]), wj, ml.hist, ml.roll, idx, dt, update,
-    )
-    return nx, ny, nz, vw[0], vw[1], vw[2], res
+def _wall_velocity(vvel, tri, t, b0, b1, b2):
+    """Wall velocity at a point of triangle t with barycentric coordinates b [m/s]."""
+    a = tri[t, 0]
+    b = tri[t, 1]
+    c = tri[t, 2]
+    return (b0 * vvel[a, 0] + b1 * vvel[b, 0] + b2 * vvel[c, 0],
+            b0 * vvel[a, 1] + b1 * vvel[b, 1] + b2 * vvel[c, 1],
+            b0 * vvel[a, 2] + b1 * vvel[b, 2] + b2 * vvel[c, 2])
+
+
+# The three kernels below unpack their array groups into locals first: passing a
+# NamedTuple to a helper in a serial loop costs a reference-count update per
+# member and call (measured: 10x slower per contact).
 
 
 @njit(**HOT)
@@ -355,25 +334,50 @@ def mesh_forces(p, ml, mesh, flags, params, dt, update, max_overlap, status):
     Call after the other forces (the list holds free particles only). The
     torque on a mesh is taken about its ``centre``.
     """
-    for m in range(mesh.force.shape[0]):
-        for a in range(3):
-            mesh.force[m, a] = 0.0
-            mesh.torque[m, a] = 0.0
+    x = p.x
+    v = p.v
+    w = p.w
+    f = p.f
+    tq = p.t
+    acc = p.acc
+    radius = p.radius
+    mass = p.mass
+    material = p.material
+    start = ml.start
+    cols = ml.cols
     hist = ml.hist
     roll = ml.roll
+    cd = ml.cd
+    cq = ml.cq
+    cb = ml.cb
+    creg = ml.creg
+    csrc = ml.csrc
+    vert = mesh.vert
+    vvel = mesh.vvel
+    tri = mesh.tri
+    tri_mesh = mesh.tri_mesh
+    m_force = mesh.force
+    m_torque = mesh.torque
+    m_work = mesh.work
+    centre = mesh.centre
+    for m in range(m_force.shape[0]):
+        for a in range(3):
+            m_force[m, a] = 0.0
+            m_torque[m, a] = 0.0
     use_roll = roll.shape[0] > 0
-    n = p.x.shape[0]
+    n = x.shape[0]
     for i in range(n):
-        k0 = ml.start[i]
-        k1 = ml.start[i + 1]
+        k0 = start[i]
+        k1 = start[i + 1]
         if k0 == k1:
             continue
-        ri = p.radius[i]
-        kept = select_row(i, p.x[i, 0], p.x[i, 1], p.x[i, 2], ri, ml, mesh.vert, mesh.tri,
-                          mesh.tri_mesh)
+        ri = radius[i]
+        mi = mass[i]
+        kept = select_row(i, x[i, 0], x[i, 1], x[i, 2], ri, start, cols, hist, roll, cd, cq, cb,
+                          creg, csrc, vert, tri, tri_mesh)
         if kept > 0:
             for k in range(k0, k1):
-                src = ml.csrc[k]
+                src = csrc[k]
                 if src < 0:
                     continue
                 if update and src != k:
@@ -384,35 +388,46 @@ def mesh_forces(p, ml, mesh, flags, params, dt, update, max_overlap, status):
                             roll[k, a] = roll[src, a]
                             roll[src, a] = 0.0
                 idx = k if update else src
-                delta = ri - ml.cd[k]
-                m = mesh.tri_mesh[ml.cols[k]]
+                t = cols[k]
+                m = tri_mesh[t]
+                d = cd[k]
+                delta = ri - d
                 if delta > max_overlap * ri:
                     _flag(status, OVERLAP, i, -1 - mesh.wall_id[m])
-                nx, ny, nz, vw0, vw1, vw2, res = _mesh_contact(p, ml, mesh, flags, params, i, k,
-                                                               idx, dt, update)
-                p.f[i, 0] += res[0]
-                p.f[i, 1] += res[1]
-                p.f[i, 2] += res[2]
-                p.t[i, 0] += res[3]
-                p.t[i, 1] += res[4]
-                p.t[i, 2] += res[5]
-                cx = ml.cq[k, 0] - mesh.centre[m, 0]
-                cy = ml.cq[k, 1] - mesh.centre[m, 1]
-                cz = ml.cq[k, 2] - mesh.centre[m, 2]
-                mesh.force[m, 0] -= res[0]
-                mesh.force[m, 1] -= res[1]
-                mesh.force[m, 2] -= res[2]
-                mesh.torque[m, 0] -= cy * res[2] - cz * res[1] - res[6]
-                mesh.torque[m, 1] -= cz * res[0] - cx * res[2] - res[7]
-                mesh.torque[m, 2] -= cx * res[1] - cy * res[0] - res[8]
+                nx, ny, nz = _contact_normal(x[i, 0], x[i, 1], x[i, 2], d, cq[k, 0], cq[k, 1],
+                                             cq[k, 2], vert, tri, t)
+                vw0, vw1, vw2 = _wall_velocity(vvel, tri, t, cb[k, 0], cb[k, 1], cb[k, 2])
+                wj = (0.0, 0.0, 0.0)
+                if mesh.motion[m] == 1:
+                    wj = (mesh.ang_vel[m, 0], mesh.ang_vel[m, 1], mesh.ang_vel[m, 2])
+                res = contact_force(
+                    flags, params, material[i], mesh.material[m], nx, ny, nz, delta, ri, mi,
+                    1.4 * mi * ri * ri, d, 0.0, v[i, 0] - vw0, v[i, 1] - vw1, v[i, 2] - vw2,
+                    (w[i, 0], w[i, 1], w[i, 2]), wj, hist, roll, idx, dt, update,
+                )
+                f[i, 0] += res[0]
+                f[i, 1] += res[1]
+                f[i, 2] += res[2]
+                tq[i, 0] += res[3]
+                tq[i, 1] += res[4]
+                tq[i, 2] += res[5]
+                cx = cq[k, 0] - centre[m, 0]
+                cy = cq[k, 1] - centre[m, 1]
+                cz = cq[k, 2] - centre[m, 2]
+                m_force[m, 0] -= res[0]
+                m_force[m, 1] -= res[1]
+                m_force[m, 2] -= res[2]
+                m_torque[m, 0] -= cy * res[2] - cz * res[1] - res[6]
+                m_torque[m, 1] -= cz * res[0] - cx * res[2] - res[7]
+                m_torque[m, 2] -= cx * res[1] - cy * res[0] - res[8]
                 if update:
-                    p.acc[i, 0] += res[9]
-                    p.acc[i, 1] += res[10]
-                    p.acc[i, 2] += res[11]
-                    mesh.work[m] += (res[0] * vw0 + res[1] * vw1 + res[2] * vw2) * dt
+                    acc[i, 0] += res[9]
+                    acc[i, 1] += res[10]
+                    acc[i, 2] += res[11]
+                    m_work[m] += (res[0] * vw0 + res[1] * vw1 + res[2] * vw2) * dt
         if update:
             for k in range(k0, k1):
-                if ml.csrc[k] < 0 or kept == 0:
+                if csrc[k] < 0 or kept == 0:
                     for a in range(3):
                         hist[k, a] = 0.0
                         if use_roll:
@@ -422,25 +437,33 @@ def mesh_forces(p, ml, mesh, flags, params, dt, update, max_overlap, status):
 @njit(**HOT)
 def mesh_energy(p, ml, mesh, flags, params):
     """Elastic energy stored in the particle-triangle contacts [J]."""
+    x = p.x
+    radius = p.radius
+    start = ml.start
+    cols = ml.cols
+    hist = ml.hist
+    roll = ml.roll
+    cd = ml.cd
+    csrc = ml.csrc
+    tri_mesh = mesh.tri_mesh
     u = 0.0
-    for i in range(p.x.shape[0]):
-        if ml.start[i] == ml.start[i + 1]:
+    for i in range(x.shape[0]):
+        if start[i] == start[i + 1]:
             continue
-        ri = p.radius[i]
-        if select_row(i, p.x[i, 0], p.x[i, 1], p.x[i, 2], ri, ml, mesh.vert, mesh.tri,
-                      mesh.tri_mesh) == 0:
+        ri = radius[i]
+        if select_row(i, x[i, 0], x[i, 1], x[i, 2], ri, start, cols, hist, roll, cd, ml.cq,
+                      ml.cb, ml.creg, csrc, mesh.vert, mesh.tri, tri_mesh) == 0:
             continue
-        for k in range(ml.start[i], ml.start[i + 1]):
-            src = ml.csrc[k]
+        for k in range(start[i], start[i + 1]):
+            src = csrc[k]
             if src < 0:
                 continue
-            m = mesh.tri_mesh[ml.cols[k]]
+            m = tri_mesh[cols[k]]
             ex, ey, ez = 0.0, 0.0, 0.0
-            if ml.roll.shape[0] > 0:
-                ex, ey, ez = ml.roll[src, 0], ml.roll[src, 1], ml.roll[src, 2]
-            u += elastic_energy(flags, params[p.material[i], mesh.material[m]], ri - ml.cd[k],
-                                ri, ml.hist[src, 0], ml.hist[src, 1], ml.hist[src, 2], ex, ey,
-                                ez)
+            if roll.shape[0] > 0:
+                ex, ey, ez = roll[src, 0], roll[src, 1], roll[src, 2]
+            u += elastic_energy(flags, params[p.material[i], mesh.material[m]], ri - cd[k], ri,
+                                hist[src, 0], hist[src, 1], hist[src, 2], ex, ey, ez)
     return u
 
 
@@ -452,35 +475,63 @@ def mesh_contacts(p, ml, mesh, flags, params, fill, offset, ci, cj, ctri, point,
     ``cj = -1 - wall id``; ``ctri`` the triangle (global index over all
     meshes); ``point`` the closest point on the triangle; history not advanced.
     """
+    x = p.x
+    v = p.v
+    w = p.w
+    radius = p.radius
+    mass = p.mass
+    start = ml.start
+    cols = ml.cols
+    hist = ml.hist
+    roll = ml.roll
+    cd = ml.cd
+    cq = ml.cq
+    cb = ml.cb
+    csrc = ml.csrc
+    vert = mesh.vert
+    tri = mesh.tri
+    tri_mesh = mesh.tri_mesh
     c = offset
-    for i in range(p.x.shape[0]):
-        if ml.start[i] == ml.start[i + 1]:
+    for i in range(x.shape[0]):
+        if start[i] == start[i + 1]:
             continue
-        ri = p.radius[i]
-        if select_row(i, p.x[i, 0], p.x[i, 1], p.x[i, 2], ri, ml, mesh.vert, mesh.tri,
-                      mesh.tri_mesh) == 0:
+        ri = radius[i]
+        mi = mass[i]
+        if select_row(i, x[i, 0], x[i, 1], x[i, 2], ri, start, cols, hist, roll, cd, cq, cb,
+                      ml.creg, csrc, vert, tri, tri_mesh) == 0:
             continue
-        for k in range(ml.start[i], ml.start[i + 1]):
-            src = ml.csrc[k]
+        for k in range(start[i], start[i + 1]):
+            src = csrc[k]
             if src < 0:
                 continue
             if fill:
-                t = ml.cols[k]
-                nx, ny, nz, vw0, vw1, vw2, res = _mesh_contact(p, ml, mesh, flags, params, i, k,
-                                                               src, 0.0, False)
+                t = cols[k]
+                m = tri_mesh[t]
+                d = cd[k]
+                nx, ny, nz = _contact_normal(x[i, 0], x[i, 1], x[i, 2], d, cq[k, 0], cq[k, 1],
+                                             cq[k, 2], vert, tri, t)
+                vw0, vw1, vw2 = _wall_velocity(mesh.vvel, tri, t, cb[k, 0], cb[k, 1], cb[k, 2])
+                wj = (0.0, 0.0, 0.0)
+                if mesh.motion[m] == 1:
+                    wj = (mesh.ang_vel[m, 0], mesh.ang_vel[m, 1], mesh.ang_vel[m, 2])
+                res = contact_force(
+                    flags, params, p.material[i], mesh.material[m], nx, ny, nz, ri - d, ri, mi,
+                    1.4 * mi * ri * ri, d, 0.0, v[i, 0] - vw0, v[i, 1] - vw1, v[i, 2] - vw2,
+                    (w[i, 0], w[i, 1], w[i, 2]), wj, hist, roll, src, 0.0, False,
+                )
                 ci[c] = i
-                cj[c] = -1 - mesh.wall_id[mesh.tri_mesh[t]]
+                cj[c] = -1 - mesh.wall_id[m]
                 ctri[c] = t
-                point[c, 0] = ml.cq[k, 0]
-                point[c, 1] = ml.cq[k, 1]
-                point[c, 2] = ml.cq[k, 2]
+                point[c, 0] = cq[k, 0]
+                point[c, 1] = cq[k, 1]
+                point[c, 2] = cq[k, 2]
                 normal[c, 0] = nx
                 normal[c, 1] = ny
                 normal[c, 2] = nz
                 for a in range(3):
                     force[c, a] = res[a]
                     branch[c, a] = 0.0
-                overlap[c] = ri - ml.cd[k]
+                overlap[c] = ri - d
             c += 1
     return c - offset
 

@@ -276,3 +276,30 @@ def test_bad_input():
         moving.set_motion(vertices=v)
     with pytest.raises(DemInputError, match="4 vertices"):
         MeshWall(v, t, GLASS).set_motion(vertex_velocities=np.zeros((3, 3)))
+
+
+def test_candidate_list_matches_brute_force():
+    # a bumpy surface of 3200 triangles and particles scattered above and below it
+    v, t = rectangle_mesh((-0.02, -0.02, 0), (0.04, 0, 0), (0, 0.04, 0), 40, 40)
+    v[:, 2] = 1e-3 * np.sin(300 * v[:, 0]) * np.cos(200 * v[:, 1])
+    rng = np.random.default_rng(5)
+    x = np.stack([rng.uniform(-0.025, 0.025, 300), rng.uniform(-0.025, 0.025, 300),
+                  rng.uniform(-4e-3, 4e-3, 300)], 1)
+    keep = [0]
+    for k in range(1, len(x)):
+        if np.min(np.linalg.norm(x[keep] - x[k], axis=1)) > 2.1 * R:
+            keep.append(k)
+    x = x[keep]
+    out = np.zeros((len(x), 7))
+    dist = np.empty((len(x), len(t)))
+    for q in range(len(t)):
+        KM.closest_points(x, v, t, q, out)
+        dist[:, q] = np.linalg.norm(out[:, :3] - x, axis=1)
+    s = DemSolver(Particles(x, R, GLASS), LSD, [MeshWall(v, t, GLASS)], max_initial_overlap=1.0,
+                  max_overlap=1.0, reorder_every=0)
+    ml = s.meshes.list
+    for i in range(len(x)):
+        got = ml.cols[ml.start[i]:ml.start[i + 1]]
+        want = np.flatnonzero(dist[i] < R + s.skin)
+        np.testing.assert_array_equal(got, want)
+    assert 0 < ml.start[-1] < 0.05 * len(x) * len(t)
