@@ -17,32 +17,39 @@ it:
    gradient, and ``-rho_f V_p g`` Archimedes' buoyancy of the hydrostatic
    pressure for the DEM's gravity ``g`` (the LBM carries neither the fluid's
    weight nor its hydrostatic pressure);
-4. gives each free particle the time average over DT of the drag of the
-   exact exponential relaxation under constant ``u_f``, ``beta_p`` and
-   ``F_o = m g + F_b + F_c`` (``F_c`` the contact and wall forces of the
-   current state, so that a particle resting on others feels the full drag):
+4. treats the drag semi-implicitly without changing either integrator: the
+   time average over DT of the drag of an exact exponential relaxation under
+   constant ``beta_p`` and constant known other forces. For a free particle
+   (mass m) the other forces are ``F_o = m g + F_b + F_c`` (``F_c`` the contact
+   and wall forces of the current state, so a particle resting on others feels
+   the full drag) and, with ``v_inf = u_f + F_o/beta_p``, ``a = beta_p DT/m``,
 
-       v_inf = u_f + F_o / beta_p,    a = beta_p DT / m,
-       F_drag = beta_p (v_inf - v) (1 - exp(-a)) / a - F_o,
+       F_drag = beta_p (v_inf - v) (1 - exp(-a)) / a - F_o:
 
-   so that a particle with only these forces ends the step exactly where the
-   exact solution does, whatever ``a`` (stable for relaxation times far below
-   the step, and the terminal velocity ``u_f + F_o/beta_p`` is exact); as
-   a -> 0 it is the explicit ``beta_p (u_f - v)``. Fixed particles get the
-   explicit drag. The particles' external force is set to ``F_drag + F_b``
-   (``set_external(..., solver_order=True)``; it replaces any external force
-   set before);
+   a particle under these forces ends the step where the exact solution does,
+   for any ``a`` (stable for relaxation times far below the step; exact
+   terminal velocity); as a -> 0 it is the explicit ``beta_p (u_f - v)``.
+   For a fixed particle it is the fluid that relaxes: the fluid parcel sharing
+   its kernel has the mass ``m_f = rho_f V_p / phi_p`` (the dilute LBM fills
+   every cell; phi_p is the kernel-averaged solid fraction at the particle)
+   and the known force ``R = f_body V_p/phi_p - V_p (f_body - grad p)``; with
+   ``s = u_f - v``, ``b = beta_p DT/m_f`` and ``s_inf = R/beta_p``,
+
+       F_drag = beta_p [s_inf + (s - s_inf) (1 - exp(-b)) / b],
+
+   stable at any ``b`` and exact in a uniform bed (the LBM's viscous forces
+   are not in ``R``: where they carry the drag, its steady value is biased by
+   about ``b/(1+b)`` of that part). Free particles keep the explicit fluid
+   side: the exchange stops with :class:`FluidStiffnessError` where their
+   ``b`` exceeds ``max_fluid_stiffness``. The particles' external force is set
+   to ``F_drag + F_b`` (``set_external(..., solver_order=True)``; it replaces
+   any external force set before);
 5. writes the reaction ``-(F_drag + V_p (f_body - grad p))`` through the same
    kernel into ``fluid.force`` [N/m^3] (overwriting it). The DEM integrates
    the constant force over its substeps exactly, so the impulse the particles
    receive over DT equals, to round-off, minus the impulse the fluid receives
    in its one step: momentum of fluid plus particles is conserved in a closed
    periodic box without gravity.
-
-The reaction is explicit in the fluid: the fluid sharing the kernel with a
-particle has the mass ``m_f = rho_f V_p / phi_p`` and the exchange stops with
-:class:`FluidStiffnessError` where ``beta_p DT / m_f`` exceeds
-``max_fluid_stiffness`` (dense beds of particles much smaller than a cell).
 
 Dilute model: the fluid does not see the particles' volume (no
 volume-averaged LBM); ``u_f`` is the LBM velocity, taken as the interstitial
@@ -62,7 +69,7 @@ __all__ = ["DemFluidDrag", "FluidStiffnessError", "fluid_momentum"]
 
 
 class FluidStiffnessError(RuntimeError):
-    """The explicit drag reaction would make the fluid diverge (dense, fine particles)."""
+    """The explicit drag reaction of moving particles would make the fluid diverge."""
 
 
 def fluid_momentum(fluid_solver) -> np.ndarray:
@@ -110,8 +117,9 @@ class DemFluidDrag:
         Porosity floor used in the closures (default 0.1): a narrow kernel on a
         dense packing can put more than a cell's volume of solid in a cell.
     max_fluid_stiffness : float [-]
-        Largest ``beta_p DT phi_p / (rho_f V_p)`` accepted (default 1): the
-        reaction on the fluid is explicit (see :class:`FluidStiffnessError`).
+        Largest ``beta_p DT phi_p / (rho_f V_p)`` accepted for free particles
+        (default 1): their reaction on the fluid is explicit (see
+        :class:`FluidStiffnessError`).
 
     Attributes
     ----------
@@ -198,6 +206,18 @@ class DemFluidDrag:
                 out[..., a] = 0.0
         return out
 
+    def population_velocity(self, dt: float) -> np.ndarray:
+        """Cell velocity of the populations' momentum, ``u + (f + f_body) DT / (2 rho)`` [m/s].
+
+        The LBM's ``velocity`` is Guo's ``(sum f c + F DT/2)/rho`` of the step just
+        taken; the populations that start the next step carry the other half of
+        that step's force too. Relaxing from this state makes the stiff (fixed-bed)
+        exchange monotone.
+        """
+        fl = self.fluid
+        f_tot = fl.force + fl.body_force
+        return fl.velocity + f_tot * (0.5 * dt / fl.density[..., None])
+
     def exchange(self, dt: float) -> None:
         """Compute and set the forces for the macro step ``dt`` [s] (module docstring).
 
@@ -206,7 +226,7 @@ class DemFluidDrag:
         GridMappingError
             A particle outside the lattice on a non-periodic axis.
         FluidStiffnessError
-            The explicit reaction on the fluid would diverge (dense, fine particles).
+            The explicit reaction of free particles on the fluid would diverge.
         """
         dt = float(dt)
         p = self.dem.arrays
@@ -218,7 +238,7 @@ class DemFluidDrag:
         phi_p = self.mapping.interpolate(st, self.solid_fraction)
         eps = np.clip(1.0 - phi_p, self.eps_min, 1.0)
         self._porosity_p = eps
-        u_f = self.mapping.interpolate(st, self.fluid.velocity)
+        u_f = self.mapping.interpolate(st, self.population_velocity(dt))
         slip = u_f - v
         beta = self.closure(eps, np.sqrt(np.einsum("ij,ij->i", slip, slip)), d, self.rho_f,
                             self.mu)
@@ -233,15 +253,20 @@ class DemFluidDrag:
         # known non-drag forces on the particle over the step: gravity, F_b, and the
         # contact and wall forces of the current state (p.f holds contacts + m g + external)
         f_o = p.f - p.ext_f + f_b
-        a = beta * dt / mass
+        # exponential relaxation over the step of the particle (free: mass m; the fluid
+        # side explicit) or of the fluid parcel sharing the kernel of a fixed particle
+        # (mass m_f = rho_f V_p / phi_p: the dilute LBM fills every cell), each under its
+        # known other forces held constant
+        inv_m = np.where(free, 1.0 / mass, 0.0)
+        inv_mf = np.where(free, 0.0, phi_p / (self.rho_f * vol))
+        f_fo = (vol / phi_p)[:, None] * self.fluid.body_force[None, :] - f_pg
+        lam = beta * (inv_m + inv_mf)
+        s_inf = (f_fo * inv_mf[:, None] - f_o * inv_m[:, None]) / lam[:, None]
+        x_dt = lam * dt
         with np.errstate(invalid="ignore", divide="ignore"):
-            relax = np.where(a > 1e-12, -np.expm1(-a) / a, 1.0 - 0.5 * a)
-        v_inf = u_f + f_o / beta[:, None]
-        drag = beta[:, None] * (v_inf - v) * relax[:, None] - f_o
-        fixed = ~free
-        if fixed.any():
-            drag[fixed] = beta[fixed, None] * slip[fixed]
-        self._check_fluid_stiffness(beta, vol, phi_p, dt)
+            relax = np.where(x_dt > 1e-12, -np.expm1(-x_dt) / x_dt, 1.0 - 0.5 * x_dt)
+        drag = beta[:, None] * (s_inf + (slip - s_inf) * relax[:, None])
+        self._check_fluid_stiffness(beta, vol, phi_p, free, dt)
         self.drag = drag
         self.dem.set_external(forces=drag + f_b, solver_order=True)
         reaction = -(drag + f_pg)
@@ -251,8 +276,8 @@ class DemFluidDrag:
         self.mapping.spread(st, reaction, out=field)
 
     # --- protocol extras --------------------------------------------------------------
-    def _check_fluid_stiffness(self, beta, vol, phi_p, dt) -> None:
-        """Stop when the explicit reaction on the fluid would be unstable.
+    def _check_fluid_stiffness(self, beta, vol, phi_p, free, dt) -> None:
+        """Stop when the explicit reaction of free particles on the fluid would be unstable.
 
         The fluid sharing the kernel with particle p has the mass
         ``m_f = rho_f V_p / phi_p`` (the dilute LBM fills every cell; for one
@@ -261,7 +286,7 @@ class DemFluidDrag:
         (lumped estimate): above ``max_fluid_stiffness`` the exchange oscillates
         and diverges.
         """
-        stiff = beta * dt * phi_p / (self.rho_f * vol)
+        stiff = np.where(free, beta * dt * phi_p / (self.rho_f * vol), 0.0)
         k = int(np.argmax(stiff)) if stiff.size else 0
         if stiff.size and stiff[k] > self.max_fluid_stiffness:
             pid = int(self.dem.ids[k])

@@ -45,12 +45,12 @@ def _units():
 
 
 def _dem(positions, radius, velocities=None, gravity=(0.0, 0.0, 0.0), n_cells=16,
-         density=2000.0):
+         density=2000.0, fixed=None):
     length = n_cells * DX
     mat = dem.Material(density=density, youngs_modulus=1e6, poisson_ratio=0.25,
                        restitution=0.5, friction=0.5)
     parts = dem.Particles(np.asarray(positions, dtype=float), radius, mat,
-                          velocities=velocities)
+                          velocities=velocities, fixed=fixed)
     box = dem.Domain((0, 0, 0), (length,) * 3, periodic=(True, True, True))
     return dem.DemSolver(parts, dem.LinearSpringDashpot(normal_stiffness=1e-8), domain=box,
                          gravity=gravity)
@@ -182,11 +182,97 @@ def report_settling_bias(cases=((0.1, 1.0), (0.1, 2.0), (0.1, 3.0), (0.2, 1.0), 
     return out
 
 
+def fixed_bed(superficial_velocity: float, closure: str = "gidaspow", n_cells: int = 6,
+              per_cell: int = 2, d_spacing: float = 0.9, jitter: float = 0.04,
+              kernel_width_dx: float = 1.5, n_steps: int = 100, seed: int = 2) -> dict:
+    """Flow through a fixed bed driven by a uniform body force (a mean pressure gradient).
+
+    Particles on a simple cubic lattice of spacing ``dx / per_cell`` jittered by
+    ``jitter`` spacings (uniform, per axis), diameter ``d_spacing`` spacings,
+    fixed; periodic box. The body force G is Ergun's pressure gradient for the
+    wanted superficial velocity at the mean solid fraction. In steady state the
+    dilute model gives ``G = n F_d / eps`` (the particles take
+    ``V_p G`` of the mean pressure gradient), so with the Ergun-based Gidaspow
+    closure the measured superficial velocity ``eps <u>`` tests the porosity
+    mapping, the interpolation and the pressure-gradient split; other closures
+    give their own pressure drop.
+
+    Returns
+    -------
+    dict with ``pressure_gradient`` [Pa/m] (imposed), ``ergun`` [Pa/m] (Ergun at
+    the measured superficial velocity), ``superficial`` [m/s], ``phi``, ``re``.
+    """
+    rng = np.random.default_rng(seed)
+    spacing = DX / per_cell
+    d = d_spacing * spacing
+    length = n_cells * DX
+    g1 = (np.arange(n_cells * per_cell) + 0.5) * spacing
+    x = np.stack(np.meshgrid(g1, g1, g1, indexing="ij"), -1).reshape(-1, 3)
+    x = (x + rng.uniform(-jitter, jitter, x.shape) * spacing) % length
+    phi = len(x) * math.pi / 6 * d**3 / length**3
+    eps = 1 - phi
+    mu = RHO_F * NU
+
+    def ergun(u):
+        return (150 * mu * phi**2 * u / (eps**3 * d**2)
+                + 1.75 * RHO_F * phi * u**2 / (eps**3 * d))
+
+    grad = ergun(superficial_velocity)
+    solver = _dem(x, 0.5 * d, n_cells=n_cells, fixed=np.ones(len(x), dtype=bool))
+    fl = fluid.LBMSolver((n_cells,) * 3, _units(), NU, body_force=(grad, 0.0, 0.0))
+    coupler = DemFluidDrag(solver, fl, closure=closure, kernel_width=kernel_width_dx * DX)
+    sim = Simulation(dem=solver, fluid=fl, couplers=[coupler])
+    sim.run(n_steps=n_steps, progress=False)
+    u_sup = eps * float(fl.velocity[..., 0].mean())
+    return {"pressure_gradient": grad, "ergun": ergun(u_sup), "superficial": u_sup,
+            "phi": phi, "re": RHO_F * u_sup * d / mu}
+
+
+def case_ergun(velocities=(3e-4, 1e-3, 3e-3), closure: str = "gidaspow") -> list[dict]:
+    """Fixed bed (phi = 0.38, d = 0.45 dx, jittered lattice, 6^3 cells): pressure gradient vs Ergun.
+
+    Tolerance 5% (the issue's). Re = 0.01-0.14 (the lattice Mach number limits
+    the speed at this d/dx), so the viscous term dominates.
+    """
+    out = []
+    for u in velocities:
+        t0 = time.perf_counter()
+        r = fixed_bed(u, closure=closure)
+        wall = time.perf_counter() - t0
+        params = {"closure": closure, "superficial_target_m_per_s": u, "phi": r["phi"],
+                  "re": r["re"], "superficial_m_per_s": r["superficial"]}
+        out.append(_record("ergun_fixed_bed", f"pressure_gradient_Pa_per_m_U{u:g}",
+                           r["pressure_gradient"], r["ergun"], 0.05, wall, params))
+    return out
+
+
+def report_closures(closures=("di_felice", "wen_yu", "gidaspow", "beetstra", "koch_hill"),
+                    superficial_velocity: float = 1e-3) -> list[dict]:
+    """Pressure drop each closure gives in the fixed bed at low Re, against Ergun.
+
+    ``value`` is the imposed pressure gradient, ``reference`` Ergun's at the
+    superficial velocity the closure let through (tolerance 5%): the table
+    shows which closures reproduce Ergun in a dense bed at low Re.
+    """
+    out = []
+    for name in closures:
+        t0 = time.perf_counter()
+        r = fixed_bed(superficial_velocity, closure=name)
+        wall = time.perf_counter() - t0
+        params = {"closure": name, "phi": r["phi"], "re": r["re"],
+                  "superficial_m_per_s": r["superficial"]}
+        out.append(_record(f"closure_{name}", "pressure_gradient_over_ergun",
+                           r["pressure_gradient"] / r["ergun"], 1.0, 0.05, wall, params))
+    return out
+
+
 CASES = {
     "momentum_conservation": case_momentum,
     "stokes_settling": case_stokes_settling,
+    "ergun_fixed_bed": case_ergun,
 }
 
 REPORTS = {
     "settling_bias": report_settling_bias,
+    "closures": report_closures,
 }

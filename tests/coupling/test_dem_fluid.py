@@ -67,7 +67,7 @@ def test_stiff_particle_relaxes_to_the_fluid_velocity_without_overshoot():
     sim = Simulation(dem=solver, fluid=fl, couplers=[c])
     for _ in range(20):
         st = c.mapping.stencil(solver.arrays.x)
-        u_here = c.mapping.interpolate(st, fl.velocity)[0]  # what exchange() will see
+        u_here = c.mapping.interpolate(st, c.population_velocity(dt))[0]  # what exchange sees
         sim.run(n_steps=1, progress=False)
         # exp(-100) = 4e-44: the particle ends each step at the fluid velocity it saw
         np.testing.assert_allclose(solver.arrays.v[0], u_here, rtol=0, atol=1e-12 * u_f)
@@ -85,7 +85,7 @@ def test_stiff_particle_reaches_its_exact_terminal_velocity_under_gravity():
     solver.advance(dt, 1)
     vol = math.pi / 6 * d**3
     v_t = (solver.arrays.mass[0] - RHO * vol) * g[2] / (3 * math.pi * RHO * NU * d)
-    # fluid at rest: v(DT) = v_t (1 - exp(-100)) to round-off (contacts: none)
+    # fluid at rest: v(DT) = v_t (1 - exp(-100)) to round-off (no contacts)
     assert float(solver.arrays.v[0, 2]) == pytest.approx(v_t, rel=1e-10)
 
 
@@ -102,12 +102,28 @@ def test_fixed_particles_stay_and_slow_the_fluid():
     assert 0 < fluid_momentum(fl)[0] < 0.99 * p0
 
 
-def test_dense_bed_of_fine_particles_stops_with_a_named_cause():
-    """8 fixed particles of d = 0.46 dx per cell (phi = 0.41): beta DT/m_f = 33."""
+def test_dense_bed_of_fine_particles_is_stable():
+    """8 fixed particles of d = 0.46 dx per cell (phi = 0.41): beta DT/m_f = 33, an
+    explicit reaction would multiply the fluid slip by -32 per step."""
     s = DX / 2
     g1 = (np.arange(8) + 0.5) * s
     x = np.stack(np.meshgrid(g1, g1, g1, indexing="ij"), -1).reshape(-1, 3)
     solver = make_dem(x, 0.46 * s, n=4, fixed=np.ones(len(x), bool))
+    fl = fluid.LBMSolver((4, 4, 4), units(), NU, velocity=(1e-4, 0, 0))
+    c = DemFluidDrag(solver, fl, closure="gidaspow", kernel_width=1.5 * DX)
+    sim = Simulation(dem=solver, fluid=fl, couplers=[c])
+    p0 = fluid_momentum(fl)[0]
+    for _ in range(10):
+        sim.run(n_steps=1, progress=False)
+        # the bed stops the fluid in one step (exp(-33)), without overshoot
+        assert abs(fluid_momentum(fl)[0]) < 1e-9 * p0
+
+
+def test_dense_bed_of_fine_free_particles_stops_with_a_named_cause():
+    s = DX / 2
+    g1 = (np.arange(8) + 0.5) * s
+    x = np.stack(np.meshgrid(g1, g1, g1, indexing="ij"), -1).reshape(-1, 3)
+    solver = make_dem(x, 0.46 * s, n=4)
     fl = fluid.LBMSolver((4, 4, 4), units(), NU, velocity=(1e-4, 0, 0))
     c = DemFluidDrag(solver, fl, closure="gidaspow", kernel_width=1.5 * DX)
     with pytest.raises(FluidStiffnessError, match=r"particle \d+: beta_p DT / m_f = 3\d\."):
