@@ -3,7 +3,9 @@
 Both return centres of non-overlapping spheres that lie inside an
 axis-aligned box ``[lo, hi]`` (every sphere entirely inside), reproducibly for
 a given ``seed``. They are starting points: pour or compress the result with
-the solver to reach a dense packing.
+the solver to reach a dense packing. :func:`size_distribution` samples the
+radii of a polydisperse set (uniform, normal, lognormal or a sieve curve, by
+number or by mass).
 """
 
 from __future__ import annotations
@@ -193,3 +195,151 @@ def _overlaps(x, ri, c, dims, bins, pos, r) -> bool:
                 if np.any(np.einsum("ij,ij->i", d, d) < (r[members] + ri) ** 2):
                     return True
     return False
+
+
+SIZE_KINDS = ("mono", "uniform", "normal", "lognormal", "sieve")
+
+
+def _positive(name: str, value) -> float:
+    if value is None:
+        raise DemInputError(f"{name} is required for this kind of size distribution [m]")
+    v = float(value)
+    if not v > 0 or not math.isfinite(v):
+        raise DemInputError(f"{name}={value!r} must be a positive finite number [m]")
+    return v
+
+
+def size_distribution(kind: str, n: int, *, by: str = "number", seed: int = 0,
+                      diameter: float | None = None, d_min: float | None = None,
+                      d_max: float | None = None, mean: float | None = None,
+                      std: float | None = None, median: float | None = None,
+                      sigma: float | None = None, sieve=None,
+                      resolution: int = 20001) -> np.ndarray:
+    """Sample ``n`` particle radii from a size distribution, reproducibly.
+
+    The distribution is one of diameters ``d`` [m]; ``by`` says whether it is
+    the distribution by number (the fraction of particles) or by mass (the
+    fraction of the total mass, i.e. of ``sum d^3``, as a sieve analysis
+    measures it). A distribution by mass is turned into the number density
+    ``p_n(d) ~ p_m(d) / d^3`` before sampling, so that the mass of the sampled
+    set follows the requested curve.
+
+    Parameters
+    ----------
+    kind : {"mono", "uniform", "normal", "lognormal", "sieve"}
+        ``mono``: every diameter equals ``diameter``. ``uniform``: uniform on
+        ``[d_min, d_max]``. ``normal``: mean ``mean``, standard deviation
+        ``std``, truncated to ``[d_min, d_max]`` (default ``mean -+ 3 std``,
+        and above 0). ``lognormal``: ``ln d`` normal with median ``median``
+        and standard deviation ``sigma`` [-], truncated to ``[d_min, d_max]``
+        (default ``median exp(-+3 sigma)``). ``sieve``: a cumulative curve
+        ``[(size, fraction passing), ...]`` with sizes increasing, fractions
+        non-decreasing from 0 at the first size to 1 at the last; uniform in
+        ``d`` within each class.
+    n : int
+        Number of particles, >= 1.
+    by : {"number", "mass"}
+        What the distribution counts (see above).
+    seed : int
+        Seed of :func:`numpy.random.default_rng`.
+    resolution : int
+        Points of the tabulated inverse CDF (not used for ``mono``).
+
+    Returns
+    -------
+    radii : (n,) float64 [m]
+        Half the sampled diameters, in the order sampled.
+
+    Raises
+    ------
+    dem.DemInputError
+        Unknown kind or weighting, missing or non-positive sizes, an empty
+        range, or a sieve curve that does not rise from 0 to 1.
+
+    Notes
+    -----
+    Sampling is by inversion of the number CDF, tabulated with the
+    trapezoidal rule on ``resolution`` points per size class and interpolated
+    linearly; for smooth densities the sampled quantiles are exact to
+    ``O(1/resolution^2)``.
+    """
+    if kind not in SIZE_KINDS:
+        raise DemInputError(f"kind={kind!r} is not one of {SIZE_KINDS}")
+    if by not in ("number", "mass"):
+        raise DemInputError(f"by={by!r} must be 'number' or 'mass'")
+    if not isinstance(n, int | np.integer) or n < 1:
+        raise DemInputError(f"n={n!r} must be a positive integer")
+    rng = np.random.default_rng(seed)
+    if kind == "mono":
+        return np.full(int(n), 0.5 * _positive("diameter", diameter))
+    # the density by the given weighting, tabulated on a grid of diameters
+    if kind == "uniform":
+        lo, hi = _positive("d_min", d_min), _positive("d_max", d_max)
+        grids = [np.linspace(lo, hi, resolution)] if hi > lo else []
+        dens = [np.ones(resolution)]
+    elif kind == "normal":
+        mu, sd = _positive("mean", mean), _positive("std", std)
+        lo = _positive("d_min", d_min) if d_min is not None else max(mu - 3 * sd, 1e-6 * mu)
+        hi = _positive("d_max", d_max) if d_max is not None else mu + 3 * sd
+        g = np.linspace(lo, hi, resolution)
+        grids, dens = ([g] if hi > lo else []), [np.exp(-0.5 * ((g - mu) / sd) ** 2)]
+    elif kind == "lognormal":
+        med, s = _positive("median", median), float(sigma) if sigma is not None else -1.0
+        if not s > 0 or not math.isfinite(s):
+            raise DemInputError(f"sigma={sigma!r} must be a positive finite number "
+                                "(standard deviation of ln d) [-]")
+        lo = _positive("d_min", d_min) if d_min is not None else med * math.exp(-3 * s)
+        hi = _positive("d_max", d_max) if d_max is not None else med * math.exp(3 * s)
+        g = np.geomspace(lo, hi, resolution) if hi > lo else np.array([lo])
+        grids = [g] if hi > lo else []
+        dens = [np.exp(-0.5 * (np.log(g / med) / s) ** 2) / g]
+    else:
+        grids, dens = _sieve_classes(sieve, resolution)
+        lo, hi = (grids[0][0], grids[-1][-1]) if grids else (0.0, 0.0)
+    if not grids:
+        raise DemInputError(f"the size range [{lo:g}, {hi:g}] m is empty; need d_min < d_max")
+    # number CDF over all classes (piecewise in the sieve case), then inversion
+    d_all, cdf_all = [], []
+    total = 0.0
+    for g, p in zip(grids, dens, strict=True):
+        pn = p / g**3 if by == "mass" else p
+        seg = np.concatenate([[0.0], np.cumsum(0.5 * (pn[1:] + pn[:-1]) * np.diff(g))])
+        d_all.append(g)
+        cdf_all.append(total + seg)
+        total += seg[-1]
+    d_all = np.concatenate(d_all)
+    cdf_all = np.concatenate(cdf_all) / total
+    u = rng.random(int(n))
+    return 0.5 * np.interp(u, cdf_all, d_all)
+
+
+def _sieve_classes(sieve, resolution: int):
+    """Size classes of a sieve curve: per class a grid and a constant density by weight."""
+    if sieve is None:
+        raise DemInputError("sieve is required for kind='sieve': [(size [m], fraction "
+                            "passing), ...]")
+    arr = np.array(sieve, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] < 2:
+        raise DemInputError(f"sieve has shape {arr.shape}; expected (k >= 2, 2) pairs "
+                            "(size [m], fraction passing)")
+    size, frac = arr[:, 0], arr[:, 1]
+    if not np.all(np.isfinite(arr)):
+        raise DemInputError("sieve contains non-finite values")
+    if np.any(size <= 0):
+        k = int(np.flatnonzero(size <= 0)[0])
+        raise DemInputError(f"sieve size {size[k]:g} (row {k}) must be positive [m]")
+    if np.any(np.diff(size) <= 0):
+        raise DemInputError(f"sieve sizes {size.tolist()} must increase strictly")
+    if np.any(np.diff(frac) < 0):
+        raise DemInputError(f"sieve fractions {frac.tolist()} must not decrease")
+    if frac[0] != 0.0 or abs(frac[-1] - 1.0) > 1e-9:
+        raise DemInputError(f"sieve fractions run from {frac[0]:g} to {frac[-1]:g}; they "
+                            "must rise from 0 (at the smallest size) to 1 (at the largest)")
+    grids, dens = [], []
+    for k in range(len(size) - 1):
+        w = frac[k + 1] - frac[k]
+        if w > 0:
+            g = np.linspace(size[k], size[k + 1], max(8, resolution // (len(size) - 1)))
+            grids.append(g)
+            dens.append(np.full(g.size, w / (size[k + 1] - size[k])))
+    return grids, dens

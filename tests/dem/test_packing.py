@@ -101,3 +101,77 @@ def test_rsa_reports_a_box_it_cannot_fill():
     n = int(0.44 * 0.02 * 0.015 * 0.03 / (4 / 3 * np.pi * 1e-9))
     with pytest.raises(DemInputError, match=r"placed \d+ of"):
         random_sequential_addition(LO, HI, np.full(n, 1e-3), max_attempts=200)
+
+
+# --- size distributions -------------------------------------------------------------------
+
+def _mass_passing(d, sizes):
+    """Fraction of sum d^3 below each size (what a sieve measures)."""
+    m = d**3
+    return np.array([m[d <= s].sum() / m.sum() for s in sizes])
+
+
+def test_size_distribution_by_number():
+    from dem.packing import size_distribution
+
+    n = 40000
+    d = 2 * size_distribution("uniform", n, d_min=1e-3, d_max=3e-3, seed=1)
+    assert d.min() >= 1e-3 and d.max() <= 3e-3
+    assert d.mean() == pytest.approx(2e-3, abs=4 * 0.577e-3 / np.sqrt(n))
+    np.testing.assert_allclose(np.quantile(d, [0.25, 0.5, 0.75]), [1.5e-3, 2e-3, 2.5e-3],
+                               rtol=0.01)
+    d = 2 * size_distribution("normal", n, mean=2e-3, std=0.2e-3, seed=2)
+    assert d.mean() == pytest.approx(2e-3, rel=0.005)
+    assert d.std() == pytest.approx(0.2e-3 * 0.9866, rel=0.02)  # truncated at 3 std
+    d = 2 * size_distribution("lognormal", n, median=1e-3, sigma=0.3, seed=3)
+    assert np.median(d) == pytest.approx(1e-3, rel=0.01)
+    assert np.log(d).std() == pytest.approx(0.3 * 0.9866, rel=0.02)
+    r = size_distribution("mono", 5, diameter=2e-3)
+    np.testing.assert_array_equal(r, np.full(5, 1e-3))
+
+
+def test_size_distribution_by_mass_follows_the_sieve_curve():
+    from dem.packing import size_distribution
+
+    sieve = [(1e-3, 0.0), (1.5e-3, 0.2), (2e-3, 0.7), (4e-3, 1.0)]
+    d = 2 * size_distribution("sieve", 60000, sieve=sieve, by="mass", seed=4)
+    passing = _mass_passing(d, [s for s, _ in sieve])
+    np.testing.assert_allclose(passing, [f for _, f in sieve], atol=0.02)
+    # by number, the same curve gives the number fractions instead
+    d = 2 * size_distribution("sieve", 60000, sieve=sieve, by="number", seed=4)
+    np.testing.assert_allclose([np.mean(d <= s) for s, _ in sieve], [0, 0.2, 0.7, 1.0],
+                               atol=0.01)
+    # uniform by mass: the mass passing grows linearly with d
+    d = 2 * size_distribution("uniform", 60000, d_min=1e-3, d_max=2e-3, by="mass", seed=5)
+    np.testing.assert_allclose(_mass_passing(d, [1.25e-3, 1.5e-3, 1.75e-3]), [0.25, 0.5, 0.75],
+                               atol=0.02)
+
+
+def test_size_distribution_is_seeded():
+    from dem.packing import size_distribution
+
+    a = size_distribution("lognormal", 100, median=1e-3, sigma=0.2, seed=7)
+    b = size_distribution("lognormal", 100, median=1e-3, sigma=0.2, seed=7)
+    c = size_distribution("lognormal", 100, median=1e-3, sigma=0.2, seed=8)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
+
+
+@pytest.mark.parametrize("kwargs, match", [
+    ({"kind": "gamma"}, "kind='gamma'"),
+    ({"kind": "uniform", "d_min": 1e-3}, "d_max is required"),
+    ({"kind": "uniform", "d_min": 2e-3, "d_max": 1e-3}, "empty"),
+    ({"kind": "normal", "mean": -1e-3, "std": 1e-4}, "mean=-0.001"),
+    ({"kind": "lognormal", "median": 1e-3, "sigma": 0.0}, "sigma"),
+    ({"kind": "sieve", "sieve": [(1e-3, 0.0), (2e-3, 0.8)]}, "rise from 0"),
+    ({"kind": "sieve", "sieve": [(-1e-3, 0.0), (2e-3, 1.0)]}, "must be positive"),
+    ({"kind": "sieve", "sieve": [(1e-3, 0.0), (2e-3, 0.7), (3e-3, 0.5), (4e-3, 1)]},
+     "must not decrease"),
+    ({"kind": "uniform", "d_min": 1e-3, "d_max": 2e-3, "by": "volume"}, "by='volume'"),
+])
+def test_size_distribution_bad_input(kwargs, match):
+    from dem.packing import size_distribution
+
+    kind = kwargs.pop("kind")
+    with pytest.raises(DemInputError, match=match):
+        size_distribution(kind, 10, **kwargs)
