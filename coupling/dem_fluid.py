@@ -211,8 +211,9 @@ class DemFluidDrag:
 
         The LBM's ``velocity`` is Guo's ``(sum f c + F DT/2)/rho`` of the step just
         taken; the populations that start the next step carry the other half of
-        that step's force too. Relaxing from this state makes the stiff (fixed-bed)
-        exchange monotone.
+        that step's force too. The fluid's relaxation on fixed particles starts from
+        this state (which makes the stiff fixed-bed exchange monotone); free
+        particles see Guo's velocity (less of their own force: smaller self-bias).
         """
         fl = self.fluid
         f_tot = fl.force + fl.body_force
@@ -238,7 +239,10 @@ class DemFluidDrag:
         phi_p = self.mapping.interpolate(st, self.solid_fraction)
         eps = np.clip(1.0 - phi_p, self.eps_min, 1.0)
         self._porosity_p = eps
-        u_f = self.mapping.interpolate(st, self.population_velocity(dt))
+        u_f = self.mapping.interpolate(st, self.fluid.velocity)
+        if not free.all():  # the fluid relaxes on fixed particles: start from its populations
+            u_pop = self.mapping.interpolate(st, self.population_velocity(dt))
+            u_f[~free] = u_pop[~free]
         slip = u_f - v
         beta = self.closure(eps, np.sqrt(np.einsum("ij,ij->i", slip, slip)), d, self.rho_f,
                             self.mu)

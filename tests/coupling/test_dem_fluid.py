@@ -67,7 +67,7 @@ def test_stiff_particle_relaxes_to_the_fluid_velocity_without_overshoot():
     sim = Simulation(dem=solver, fluid=fl, couplers=[c])
     for _ in range(20):
         st = c.mapping.stencil(solver.arrays.x)
-        u_here = c.mapping.interpolate(st, c.population_velocity(dt))[0]  # what exchange sees
+        u_here = c.mapping.interpolate(st, fl.velocity)[0]  # what exchange() will see
         sim.run(n_steps=1, progress=False)
         # exp(-100) = 4e-44: the particle ends each step at the fluid velocity it saw
         np.testing.assert_allclose(solver.arrays.v[0], u_here, rtol=0, atol=1e-12 * u_f)
