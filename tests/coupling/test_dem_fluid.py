@@ -144,6 +144,41 @@ def test_resting_particle_feels_the_full_drag():
     np.testing.assert_allclose(c.drag[0], (beta * 1e-3, 0, 0), rtol=1e-9)
 
 
+def test_light_particle_rises_at_its_stokes_velocity():
+    """Density 500 kg/m^3 in water: buoyancy wins; d = 0.1 dx, h = 3 dx (bias ~2%)."""
+    g = np.array([0, 0, -9.81])
+    n, d = 12, 0.1 * DX
+    mat = dem.Material(density=500.0, youngs_modulus=1e6, poisson_ratio=0.25,
+                       restitution=0.5, friction=0.5)
+    solver = dem.DemSolver(dem.Particles([[6.2 * DX, 5.9 * DX, 6.1 * DX]], d / 2, mat),
+                           dem.LinearSpringDashpot(normal_stiffness=1e-8), gravity=g,
+                           domain=dem.Domain((0, 0, 0), (n * DX,) * 3, periodic=(True,) * 3))
+    weight = (solver.particles.masses[0] - RHO * math.pi / 6 * d**3) * g
+    fl = fluid.LBMSolver((n, n, n), units(), NU, body_force=-weight / (n * DX) ** 3)
+    c = DemFluidDrag(solver, fl, closure="stokes", kernel_width=3 * DX)
+    Simulation(dem=solver, fluid=fl, couplers=[c]).run(n_steps=600, progress=False)
+    v = float(solver.arrays.v[0, 2]) - fl.velocity[..., 2].mean()
+    stokes = (RHO - 500.0) * 9.81 * d**2 / (18 * RHO * NU)
+    assert v > 0 and v / stokes == pytest.approx(1.0, abs=0.04)
+
+
+def test_restart_with_the_coupler_is_bitwise(tmp_path):
+    def build():
+        rng = np.random.default_rng(5)
+        solver = make_dem(rng.uniform(0, 8 * DX, (6, 3)), 0.2 * DX,
+                          v=rng.uniform(-1e-3, 1e-3, (6, 3)), gravity=(0, 0, -9.81))
+        fl = fluid.LBMSolver((8, 8, 8), units(), NU)
+        return Simulation(dem=solver, fluid=fl, couplers=[DemFluidDrag(solver, fl)]), solver, fl
+
+    sim, solver, fl = build()
+    sim.run(n_steps=20, output=tmp_path / "a", checkpoint_every_steps=10, progress=False)
+    sim2, solver2, fl2 = build()
+    sim2.run(n_steps=10, output=tmp_path / "b", progress=False,
+             restart=tmp_path / "a" / "checkpoint_000000010.npz")
+    np.testing.assert_array_equal(solver2.particles.velocities, solver.particles.velocities)
+    np.testing.assert_array_equal(fl2.velocity, fl.velocity)
+
+
 def test_fluid_momentum_matches_diagnostics_without_force():
     fl = fluid.LBMSolver((6, 6, 6), units(), NU, velocity=(1e-3, -2e-3, 0))
     m = fluid_momentum(fl)
