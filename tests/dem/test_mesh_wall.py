@@ -303,3 +303,32 @@ def test_candidate_list_matches_brute_force():
         want = np.flatnonzero(dist[i] < R + s.skin)
         np.testing.assert_array_equal(got, want)
     assert 0 < ml.start[-1] < 0.05 * len(x) * len(t)
+
+
+def test_bitwise_identical_for_one_and_two_threads_with_rolling_history(monkeypatch):
+    import numba
+
+    import dem
+    from dem import HertzMindlin
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("needs 2 Numba threads")
+    monkeypatch.setattr(dem.solver, "PARALLEL_MIN_PARTICLES", 0)
+    mat = Material(2500.0, 5e7, 0.3, 0.3, 0.5, rolling_friction=0.05, name="glass")
+    box = _box_solver(True)
+    drum = MeshWall(*rectangle_mesh((0, 0, 8e-3), (6e-3, 0, 0), (0, 6e-3, 0), 3, 3), mat,
+                    angular_velocity=(0, 0, 3.0), velocity=(0, 0, -0.02))
+    out = []
+    for threads in (1, 2):
+        numba.set_num_threads(threads)
+        s = DemSolver(Particles(box.particles.positions, box.particles.radii, mat),
+                      HertzMindlin(rolling="epsd"), [*box.walls, drum], gravity=(0, 0, -9.81),
+                      reorder_every=2)
+        s.advance(0.5 * s.stable_dt(), 6000)
+        out.append((s.particles.positions, s.particles.angular_velocities,
+                    s.meshes.list.roll.copy(), s.diagnostics()))
+    numba.set_num_threads(numba.config.NUMBA_NUM_THREADS)
+    assert np.any(out[0][2] != 0.0)  # the rolling history of mesh contacts is in use
+    for a, b in zip(out[0][:3], out[1][:3], strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert out[0][3] == out[1][3]
