@@ -170,7 +170,6 @@ class DemFluidDrag:
         self.solid_fraction = np.zeros(grid.shape)
         self.drag = np.zeros((n, 3))
         self._porosity_p = np.ones(n)
-        self._fluid_force = np.zeros((n, 3))
 
     @staticmethod
     def _check_domains(dem_solver, grid: LatticeGrid) -> None:
@@ -274,7 +273,6 @@ class DemFluidDrag:
         self.drag = drag
         self.dem.set_external(forces=drag + f_b, solver_order=True)
         reaction = -(drag + f_pg)
-        self._fluid_force = reaction
         field = self.fluid.force
         field[...] = 0.0
         self.mapping.spread(st, reaction, out=field)
