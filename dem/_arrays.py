@@ -12,8 +12,9 @@ class ParticleArrays(NamedTuple):
 
     x, v, w, f, t : (n, 3) float64 -- position [m], velocity [m/s], angular
     velocity [rad/s], force [N], torque [N m]; radius, mass, inv_mass,
-    inv_inertia : (n,) float64; material : (n,) int64; free : (n,) bool (not
-    frozen); ext_f, ext_t : (n, 3) float64, external force [N] and torque
+    inv_inertia : (n,) float64 (inv_mass is 0 for frozen particles, which act
+    as bodies of infinite mass in contacts); material : (n,) int64; free :
+    (n,) bool (not frozen); ext_f, ext_t : (n, 3) float64, external force [N] and torque
     [N m] filled by outside code; x_ref : (n, 3) positions at the last list
     build; image : (n, 3) int64 periodic image counts; acc : (n, 4) float64
     cumulative energy dissipated by normal damping, tangential damping and
