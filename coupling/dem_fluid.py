@@ -65,7 +65,13 @@ import numpy as np
 from .drag import get_closure
 from .porosity import GridMappingError, LatticeGrid, ParticleGridMap
 
-__all__ = ["DemFluidDrag", "FluidStiffnessError", "fluid_momentum"]
+__all__ = ["HAT_SELF_CORRECTION", "DemFluidDrag", "FluidStiffnessError", "fluid_momentum"]
+
+HAT_SELF_CORRECTION = 0.070
+"""kappa of the self-disturbance ``u_self = kappa F / (mu h)`` at a particle that puts the
+force F on the fluid through the hat kernel of half-width h, fitted (0.66 / (3 pi)) to the
+Stokes settling bias 0.66 d/h measured on the D3Q19 TRT lattice (docs/dem_fluid.md); an
+empirical calibration, not a derivation."""
 
 
 class FluidStiffnessError(RuntimeError):
@@ -116,6 +122,12 @@ class DemFluidDrag:
     eps_min : float [-]
         Porosity floor used in the closures (default 0.1): a narrow kernel on a
         dense packing can put more than a cell's volume of solid in a cell.
+    self_correction : float [-]
+        kappa of the undisturbed-velocity correction ``u_f - kappa F_on_fluid /
+        (mu h)``, F_on_fluid the force the particle put on the fluid at the last
+        exchange (default 0: off; :data:`HAT_SELF_CORRECTION` is the fitted value).
+        For dilute particles only: in a suspension the disturbances of the
+        neighbours are not removed.
     max_fluid_stiffness : float [-]
         Largest ``beta_p DT phi_p / (rho_f V_p)`` accepted for free particles
         (default 1): their reaction on the fluid is explicit (see
@@ -144,7 +156,7 @@ class DemFluidDrag:
     def __init__(self, dem_solver, fluid_solver, closure="di_felice",
                  kernel_width: float | None = None, buoyancy: bool = True,
                  origin=(0.0, 0.0, 0.0), eps_min: float = 0.1,
-                 max_fluid_stiffness: float = 1.0):
+                 max_fluid_stiffness: float = 1.0, self_correction: float = 0.0):
         self.closure = get_closure(closure)
         self.closure_name = closure if isinstance(closure, str) else getattr(
             closure, "__name__", "custom")
@@ -164,12 +176,14 @@ class DemFluidDrag:
         self.buoyancy = bool(buoyancy)
         self.eps_min = float(eps_min)
         self.max_fluid_stiffness = float(max_fluid_stiffness)
+        self.self_correction = float(self_correction)
         self.rho_f = float(units.density)
         self.mu = self.rho_f * float(fluid_solver.viscosity)
         n = dem_solver.n_particles
         self.solid_fraction = np.zeros(grid.shape)
         self.drag = np.zeros((n, 3))
         self._porosity_p = np.ones(n)
+        self._on_fluid = np.zeros((n, 3))  # force each particle put on the fluid, user order
 
     @staticmethod
     def _check_domains(dem_solver, grid: LatticeGrid) -> None:
@@ -242,6 +256,10 @@ class DemFluidDrag:
         if not free.all():  # the fluid relaxes on fixed particles: start from its populations
             u_pop = self.mapping.interpolate(st, self.population_velocity(dt))
             u_f[~free] = u_pop[~free]
+        if self.self_correction:
+            # remove the particle's own disturbance: u_self = kappa F_on_fluid / (mu h)
+            u_f -= (self.self_correction / (self.mu * self.mapping.kernel_width)
+                    * self._on_fluid[self.dem.ids])
         slip = u_f - v
         beta = self.closure(eps, np.sqrt(np.einsum("ij,ij->i", slip, slip)), d, self.rho_f,
                             self.mu)
@@ -273,11 +291,20 @@ class DemFluidDrag:
         self.drag = drag
         self.dem.set_external(forces=drag + f_b, solver_order=True)
         reaction = -(drag + f_pg)
+        self._on_fluid[self.dem.ids] = reaction
         field = self.fluid.force
         field[...] = 0.0
         self.mapping.spread(st, reaction, out=field)
 
     # --- protocol extras --------------------------------------------------------------
+    def state(self) -> dict[str, np.ndarray]:
+        """The force each particle put on the fluid at the last exchange (user order)."""
+        return {"on_fluid": self._on_fluid.copy()}
+
+    def load_state(self, state: dict[str, np.ndarray]) -> None:
+        """Restore a :meth:`state`."""
+        self._on_fluid[...] = state["on_fluid"]
+
     def _check_fluid_stiffness(self, beta, vol, phi_p, free, dt) -> None:
         """Stop when the explicit reaction of free particles on the fluid would be unstable.
 

@@ -21,7 +21,7 @@ import numpy as np
 import dem
 import fluid
 
-from .dem_fluid import DemFluidDrag, fluid_momentum
+from .dem_fluid import HAT_SELF_CORRECTION, DemFluidDrag, fluid_momentum
 from .simulation import Simulation
 
 NU, RHO_F, DX, TAU = 1e-6, 1000.0, 1e-4, 1.0
@@ -98,7 +98,7 @@ def case_momentum(n_cells: int = 10, n_particles: int = 30, n_steps: int = 2000,
 
 def settling_velocity(d_dx: float = 0.05, kernel_width_dx: float = 3.0, n_cells: int = 16,
                       n_steps: int = 1500, density: float = 2000.0,
-                      closure: str = "stokes") -> dict:
+                      closure: str = "stokes", self_correction: float = 0.0) -> dict:
     """Terminal velocity of one sphere in a periodic box, relative to the mean fluid velocity.
 
     The fluid's uniform body force carries the particle's buoyant weight
@@ -121,7 +121,8 @@ def settling_velocity(d_dx: float = 0.05, kernel_width_dx: float = 3.0, n_cells:
     body = -(mass - RHO_F * vol) * G / length**3
     units = _units()
     fl = fluid.LBMSolver((n_cells,) * 3, units, NU, body_force=body)
-    coupler = DemFluidDrag(solver, fl, closure=closure, kernel_width=kernel_width_dx * DX)
+    coupler = DemFluidDrag(solver, fl, closure=closure, kernel_width=kernel_width_dx * DX,
+                           self_correction=self_correction)
     sim = Simulation(dem=solver, fluid=fl, couplers=[coupler])
     mu = RHO_F * NU
     stokes = (density - RHO_F) * 9.81 * d**2 / (18 * mu)
@@ -266,6 +267,29 @@ def report_closures(closures=("di_felice", "wen_yu", "gidaspow", "beetstra", "ko
     return out
 
 
+def report_settling_corrected(cases=((0.1, 1.0), (0.2, 1.0), (0.2, 2.0), (0.5, 1.0),
+                                     (0.5, 2.0), (1.0, 2.0)),
+                              n_cells: int = 16, n_steps: int = 1500) -> list[dict]:
+    """Settling against Hasimoto-corrected Stokes with the undisturbed-velocity correction.
+
+    ``self_correction=HAT_SELF_CORRECTION`` (fitted to the uncorrected biases of
+    ``settling_bias``, so this shows the residual of that fit, not an
+    independent check); tolerance 2%.
+    """
+    out = []
+    for d_dx, w_dx in cases:
+        t0 = time.perf_counter()
+        r = settling_velocity(d_dx, w_dx, n_cells, n_steps,
+                              self_correction=HAT_SELF_CORRECTION)
+        wall = time.perf_counter() - t0
+        params = {"d_dx": d_dx, "kernel_width_dx": w_dx, "n_cells": n_cells,
+                  "re_p": r["re_p"], "self_correction": HAT_SELF_CORRECTION}
+        out.append(_record(f"settling_corrected_d{d_dx:g}_w{w_dx:g}",
+                           "terminal_velocity_m_per_s", r["v"], r["hasimoto"], 0.02, wall,
+                           params))
+    return out
+
+
 CASES = {
     "momentum_conservation": case_momentum,
     "stokes_settling": case_stokes_settling,
@@ -274,5 +298,6 @@ CASES = {
 
 REPORTS = {
     "settling_bias": report_settling_bias,
+    "settling_corrected": report_settling_corrected,
     "closures": report_closures,
 }

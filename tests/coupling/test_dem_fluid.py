@@ -235,6 +235,17 @@ def test_bias_report_records():
     assert 0.02 < recs[0]["value"] < 0.12  # about 0.66 d/w = 0.066
 
 
+def test_self_correction_removes_most_of_the_bias():
+    """d = 0.5 dx, h = 2 dx: +17% uncorrected, -0.5% corrected (kappa fitted on the
+    uncorrected biases of several (d, h), see the settling_corrected report)."""
+    from coupling.dem_fluid import HAT_SELF_CORRECTION
+    from coupling.verification import settling_velocity
+
+    r = settling_velocity(0.5, 2.0, n_cells=16, n_steps=900,
+                          self_correction=HAT_SELF_CORRECTION)
+    assert r["v"] / r["hasimoto"] == pytest.approx(1.0, abs=0.02)
+
+
 def test_readme_snippet_runs():
     text = DOC.read_text(encoding="utf-8")
     block = re.search(r"## README snippet.*?```python\n(.*?)```", text, re.S).group(1)
