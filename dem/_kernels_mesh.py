@@ -633,7 +633,7 @@ def run_steps_mesh(p, nl, wl, walls, mesh, ml, dom, flags, params, gravity, dt, 
     half_skin2 = 0.25 * skin * skin
     for s in range(n_steps):
         if not (resume and s == 0):
-            d2max, bad = first_half(p, dt)
+            d2max, bad = first_half(p, dt, gravity)
             wall_move = 0.0
             for q in range(walls.point.shape[0]):
                 sp = 0.0

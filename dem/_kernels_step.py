@@ -395,38 +395,20 @@ def plane_wall_forces(p, wl, walls, flags, params, dt, update, max_overlap, stat
 
 
 @njit(**PARALLEL)
-def _zero_forces(p, walls):
-    f = p.f
-    t = p.t
-    for i in prange(f.shape[0]):
-        for a in range(3):
-            f[i, a] = 0.0
-            t[i, a] = 0.0
-    for q in range(walls.force.shape[0]):
-        for a in range(3):
-            walls.force[q, a] = 0.0
-            walls.torque[q, a] = 0.0
-
-
-@njit(**PARALLEL)
-def _body_forces(p, gravity):
+def init_forces(p, gravity):
+    """Start the force sums: ``m g + F_ext`` and ``T_ext`` on free particles, zero on frozen."""
     f = p.f
     t = p.t
     free = p.free
     mass = p.mass
     ext_f = p.ext_f
     ext_t = p.ext_t
-    g0 = gravity[0]
-    g1 = gravity[1]
-    g2 = gravity[2]
     for i in prange(f.shape[0]):
         if free[i]:
             m = mass[i]
-            f[i, 0] += m * g0 + ext_f[i, 0]
-            f[i, 1] += m * g1 + ext_f[i, 1]
-            f[i, 2] += m * g2 + ext_f[i, 2]
             for a in range(3):
-                t[i, a] += ext_t[i, a]
+                f[i, a] = m * gravity[a] + ext_f[i, a]
+                t[i, a] = ext_t[i, a]
         else:
             for a in range(3):
                 f[i, a] = 0.0
@@ -436,13 +418,19 @@ def _body_forces(p, gravity):
 @njit(**HOT)
 def compute_forces(p, nl, wl, walls, dom, flags, params, gravity, dt, update, max_overlap,
                    status, par, use_parallel):
-    """All forces and torques at the current positions and velocities.
+    """Add the contact forces and torques at the current positions and velocities.
 
-    ``use_parallel`` selects :func:`pair_forces_parallel` (buffers ``par``,
-    transposed list up to date) instead of the serial scatter; both give
-    bitwise identical results.
+    The sums must have been started by :func:`init_forces` (the step loop
+    does it inside :func:`first_half`, saving two passes over the particles);
+    frozen particles collect their contact forces until :func:`second_half`
+    zeroes them. ``use_parallel`` selects :func:`pair_forces_parallel`
+    (buffers ``par``, transposed list up to date) instead of the serial
+    scatter; both give bitwise identical results.
     """
-    _zero_forces(p, walls)
+    for q in range(walls.force.shape[0]):
+        for a in range(3):
+            walls.force[q, a] = 0.0
+            walls.torque[q, a] = 0.0
     if use_parallel:
         pair_forces_parallel(p, nl, par, dom, flags, params, dt, update, max_overlap, status,
                              par.ef, par.et, par.row_f, par.row_t)
@@ -450,12 +438,12 @@ def compute_forces(p, nl, wl, walls, dom, flags, params, gravity, dt, update, ma
         pair_forces(p, nl, dom, flags, params, dt, update, max_overlap, status)
     if walls.point.shape[0] > 0:
         plane_wall_forces(p, wl, walls, flags, params, dt, update, max_overlap, status)
-    _body_forces(p, gravity)
 
 
 @njit(**PARALLEL)
-def first_half(p, dt):
-    """Kick-drift: v += dt/2 F/m, x += dt v, w += dt/2 T/I; return (max |x - x_ref|^2, bad id)."""
+def first_half(p, dt, gravity):
+    """Kick-drift: v += dt/2 F/m, x += dt v, w += dt/2 T/I, then start the next force sums
+    as :func:`init_forces` does. Returns (max |x - x_ref|^2, id of a non-finite particle)."""
     h = 0.5 * dt
     x = p.x
     v = p.v
@@ -464,6 +452,9 @@ def first_half(p, dt):
     t = p.t
     x_ref = p.x_ref
     free = p.free
+    mass = p.mass
+    ext_f = p.ext_f
+    ext_t = p.ext_t
     inv_mass = p.inv_mass
     inv_inertia = p.inv_inertia
     n = x.shape[0]
@@ -473,6 +464,7 @@ def first_half(p, dt):
         if free[i]:
             im = inv_mass[i]
             ii = inv_inertia[i]
+            m = mass[i]
             d2 = 0.0
             for a in range(3):
                 v[i, a] += h * f[i, a] * im
@@ -480,6 +472,8 @@ def first_half(p, dt):
                 w[i, a] += h * t[i, a] * ii
                 d = x[i, a] - x_ref[i, a]
                 d2 += d * d
+                f[i, a] = m * gravity[a] + ext_f[i, a]
+                t[i, a] = ext_t[i, a]
             if not d2 <= 1e300:
                 bad = max(bad, i)
             d2max = max(d2max, d2)
@@ -488,7 +482,8 @@ def first_half(p, dt):
 
 @njit(**PARALLEL)
 def second_half(p, dt):
-    """Kick: v += dt/2 F/m, w += dt/2 T/I; accumulate the work of external forces."""
+    """Kick: v += dt/2 F/m, w += dt/2 T/I; accumulate the work of external forces; zero the
+    forces of frozen particles (they collect contact forces but never move)."""
     h = 0.5 * dt
     v = p.v
     w = p.w
@@ -510,6 +505,10 @@ def second_half(p, dt):
                 v[i, a] += h * f[i, a] * im
                 w[i, a] += h * t[i, a] * ii
             acc[i, 3] += work * dt
+        else:
+            for a in range(3):
+                f[i, a] = 0.0
+                t[i, a] = 0.0
 
 
 @njit(**HOT)
@@ -526,7 +525,7 @@ def run_steps(p, nl, wl, walls, dom, flags, params, gravity, dt, n_steps, skin, 
     half_skin2 = 0.25 * skin * skin
     for s in range(n_steps):
         if not (resume and s == 0):
-            d2max, bad = first_half(p, dt)
+            d2max, bad = first_half(p, dt, gravity)
             wall_move = 0.0
             for q in range(walls.point.shape[0]):
                 sp = 0.0

@@ -676,7 +676,7 @@ def profile_chute(threads: int = 1, n_steps: int = 2000, repeats: int = 21,
             KS.pair_forces(p, nl, s.domain_arrays, s.flags, s.params, dt, True,
                            s.max_overlap, status)
         elif key == "first_half":
-            KS.first_half(p, dt)
+            KS.first_half(p, dt, s.gravity)
         else:
             KS.second_half(p, dt)
 

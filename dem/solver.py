@@ -486,12 +486,16 @@ class DemSolver:
 
     def _evaluate_forces(self) -> None:
         self._status[:] = 0
+        KS.init_forces(self.arrays, self.gravity)
         KS.compute_forces(self.arrays, self.lists.pairs, self.lists.walls, self.wall_arrays,
                           self.domain_arrays, self.flags, self.params, self.gravity, 0.0, False,
                           self.max_overlap, self._status, self._no_par, False)
         if self.meshes.n_meshes:
             KM.mesh_forces(self.arrays, self.meshes.list, self.meshes.arrays, self.flags,
                            self.params, 0.0, False, self.max_overlap, self._status)
+        frozen = ~self.arrays.free
+        self.arrays.f[frozen] = 0.0  # as second_half does in the step loop
+        self.arrays.t[frozen] = 0.0
         self._status[:] = 0
 
     def _check_initial_overlap(self, limit: float) -> None:

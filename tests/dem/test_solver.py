@@ -238,6 +238,7 @@ def test_parallel_force_path_matches_serial_scatter_bitwise():
                              lists.walls.roll, p.acc), saved, strict=True):
             dst[:] = src
         status = np.zeros(4, dtype=np.int64)
+        KS.init_forces(p, s.gravity)
         KS.compute_forces(p, lists.pairs, lists.walls, s.wall_arrays, s.domain_arrays, s.flags,
                           s.params, s.gravity, 1e-6, True, 0.3, status, par, use)
         out.append((p.f.copy(), p.t.copy(), lists.pairs.hist.copy(), lists.pairs.roll.copy()))
