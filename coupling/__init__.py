@@ -3,6 +3,7 @@
 Only this package knows about two physics at once (DESIGN.md rule 2).
 """
 
+from .dem_fem import DemFemContact, mesh_wall_from_body
 from .dem_fluid import DemFluidDrag
 from .interface import Accumulating, Advancing, Coupler, ImpulseAverage, Solver, Writing
 from .simulation import (
@@ -21,6 +22,7 @@ __all__ = [
     "Advancing",
     "CheckpointError",
     "Coupler",
+    "DemFemContact",
     "DemFluidDrag",
     "ImpulseAverage",
     "RunResult",
@@ -29,5 +31,6 @@ __all__ = [
     "Solver",
     "StepPlan",
     "Writing",
+    "mesh_wall_from_body",
     "order_couplers",
 ]

@@ -1,0 +1,317 @@
+"""DEM-FEM contact: particles touch a deformable elastic body through its surface.
+
+:class:`DemFemContact` is a :class:`coupling.interface.Coupler` between a
+:class:`dem.DemSolver` and a 3D :class:`fem.ElasticBody`. The body's boundary
+(``body.surface()``: flat, outward triangles) is a DEM :class:`dem.MeshWall`
+built once by :func:`mesh_wall_from_body` and passed to the DEM solver in its
+``walls``. At every sync point (``exchange(DT)``, all solvers at time t) the
+coupler
+
+1. takes the load for the coming macro step: the time average over the DEM
+   substeps of the last macro step (see below) or, when no substep was
+   accumulated (first exchange, or a caller that does not subcycle), the
+   nodal loads of the current contacts;
+2. applies it to the body with ``body.apply_nodal_forces`` (it replaces the
+   previous nodal forces; tractions and body forces are kept);
+3. moves the wall: vertices ``X + u`` and vertex velocities from the FE
+   displacement and velocity (``wall.set_motion``).
+
+Forces. The wall's particle-triangle contacts are read from
+``dem_solver.contacts()`` (rows with ``j == -1 - wall_index``); the force on
+the body is minus the force on the particle, applied at the contact point
+on its triangle, and turned into consistent nodal loads with
+``surface.nodal_forces`` (shape functions of the FE boundary facet at the
+point: the total force is exact, the moment exact for points on the facet).
+
+Time averaging. The scheduler calls :meth:`DemFemContact.accumulate` after
+every DEM substep of length h. The DEM integrates by velocity Verlet, so the
+impulse the particles receive from the wall over a substep is
+``h (F_start + F_end) / 2`` with ``F_start`` the force of the previous
+evaluation; the coupler accumulates exactly that (trapezoid of the nodal
+loads, in :class:`coupling.interface.ImpulseAverage`) and hands the average
+to the body at the next exchange. The impulse the body receives over a
+macro step is then minus the impulse the particles received from it over
+the previous macro step, to round-off: the forces are equal and opposite
+summed over any run, with a lag of one macro step (the load of the last
+macro step is pending in :attr:`DemFemContact.pending_impulse`).
+
+Compliance of the body. The FE body deforms under the nodal loads, so its
+elasticity is in the FE solution; the DEM contact law must not count it a
+second time. The wall material should therefore be rigid
+(``youngs_modulus=math.inf``): with Hertz-Mindlin the pair modulus is then
+``E* = E_p / (1 - nu_p^2)`` (the particle's half only) and the contact
+stiffness models the particle's local deformation, the FE body the body's.
+With a finite wall modulus E_w, ``1/E* = (1 - nu_p^2)/E_p + (1 - nu_w^2)/E_w``
+adds the body's local Hertz compliance on top of the FE compliance (counted
+twice where the FE mesh resolves the contact zone; where it is much coarser
+than the contact the local indentation is not in the FE solution and a finite
+E_w can be justified; the user then chooses). :func:`mesh_wall_from_body`
+logs a warning for a finite modulus. The linear spring-dashpot law takes its
+stiffness from the model, not from the materials.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+
+import numpy as np
+
+from .interface import ImpulseAverage
+
+__all__ = ["DemFemContact", "mesh_wall_from_body"]
+
+logger = logging.getLogger(__name__)
+
+
+def _check_body(body, name: str = "body"):
+    """The body's current surface; ValueError when ``body`` cannot be coupled."""
+    for attr in ("surface", "apply_nodal_forces", "n_nodes"):
+        if not hasattr(body, attr):
+            raise ValueError(
+                f"{name}={body!r} has no {attr!r}; DemFemContact needs a 3D fem.ElasticBody "
+                "(surface(), apply_nodal_forces(), n_nodes)")
+    try:
+        surface = body.surface()
+    except Exception as exc:  # noqa: BLE001 - reported with the cause
+        raise ValueError(f"{name}.surface() failed ({exc}); DemFemContact needs the body's "
+                         "boundary as triangles") from exc
+    for attr in ("facets", "vertices", "velocities", "nodal_forces"):
+        if not hasattr(surface, attr):
+            raise ValueError(f"{name}.surface() returned {surface!r} without {attr!r}; "
+                             "expected a fem.Surface")
+    facets = np.asarray(surface.facets)
+    verts = np.asarray(surface.vertices)
+    if facets.ndim != 2 or facets.shape[1] != 3 or verts.ndim != 2 or verts.shape[1] != 3:
+        raise ValueError(f"{name}.surface() has facets {facets.shape} and vertices "
+                         f"{verts.shape}; DemFemContact needs a 3D body (triangles, (nv, 3) "
+                         "vertices), 2D bodies are not supported")
+    if facets.shape[0] == 0:
+        raise ValueError(f"{name}.surface() has no facets; nothing for particles to touch")
+    return surface
+
+
+def mesh_wall_from_body(body, material):
+    """A DEM :class:`dem.MeshWall` of the current boundary of ``body``.
+
+    Parameters
+    ----------
+    body : fem.ElasticBody
+        3D body.
+    material : dem.Material
+        Wall material. Use ``youngs_modulus=math.inf`` (rigid) so that a
+        Hertz contact does not count the body's elasticity twice (module
+        docstring); a finite modulus logs a warning.
+
+    Returns
+    -------
+    dem.MeshWall
+        Triangles ``body.surface().facets`` (same order: triangle k of the wall
+        is facet k of the surface), vertices at the current positions. Pass it
+        in the DEM solver's ``walls`` and the same body to :class:`DemFemContact`.
+
+    Raises
+    ------
+    ValueError
+        ``body`` is not a 3D body with a surface.
+    """
+    from dem import MeshWall  # coupling may import both solvers (DESIGN.md rule 2)
+
+    surface = _check_body(body)
+    e_w = getattr(material, "youngs_modulus", math.inf)
+    if math.isfinite(float(e_w)):
+        logger.warning(
+            "mesh_wall_from_body: wall material has youngs_modulus=%g Pa; with a Hertz law the "
+            "FE body's elasticity is then counted twice (FE deformation and contact "
+            "compliance). Use youngs_modulus=math.inf unless that is intended.", e_w)
+    return MeshWall(np.array(surface.vertices, dtype=np.float64),
+                    np.array(surface.facets, dtype=np.int64), material)
+
+
+class DemFemContact:
+    """Two-way contact coupling of a :class:`dem.DemSolver` and a 3D :class:`fem.ElasticBody`.
+
+    See the module docstring for the algorithm and the treatment of the
+    body's compliance.
+
+    Parameters
+    ----------
+    dem_solver : dem.DemSolver
+        Holds, in its ``walls``, the :class:`dem.MeshWall` built by
+        :func:`mesh_wall_from_body` from ``body`` (no prescribed velocity).
+    body : fem.ElasticBody
+        3D body; any integrator (``newmark``, ``central``, ``static``).
+    wall_index : int, optional
+        Index of that wall in ``dem_solver.walls``; default: the only mesh wall
+        with as many vertices and triangles as the body's surface.
+
+    Attributes
+    ----------
+    reads, writes : ("dem", "fem")
+    wall_index : int
+    nodal_loads : (n_nodes, 3) float64 [N]
+        Nodal loads applied to the body at the last exchange.
+    delivered_impulse : (3,) float64 [N s]
+        Total impulse handed to the body so far (load times macro step).
+    received_impulse : (3,) float64 [N s]
+        Total impulse of the wall forces accumulated over DEM substeps (minus the
+        impulse the particles received from the wall).
+    pending_impulse : (3,) float64 [N s]
+        Impulse of the wall forces accumulated since the last exchange (handed
+        over at the next one).
+
+    Raises
+    ------
+    ValueError
+        ``body`` has no 3D surface; ``wall_index`` is not a mesh wall of the
+        solver, or its size does not match the surface; no or several
+        matching mesh walls when ``wall_index`` is None; a wall with a
+        prescribed rigid motion.
+    """
+
+    reads = ("dem", "fem")
+    writes = ("dem", "fem")
+
+    def __init__(self, dem_solver, body, wall_index: int | None = None):
+        from dem import MeshWall
+
+        surface = _check_body(body)
+        walls = tuple(getattr(dem_solver, "walls", ()))
+        nv, nt = len(surface.vertices), len(surface.facets)
+        if wall_index is None:
+            cand = [k for k, w in enumerate(walls)
+                    if isinstance(w, MeshWall) and w.n_vertices == nv and w.n_triangles == nt]
+            if len(cand) != 1:
+                raise ValueError(
+                    f"found {len(cand)} mesh walls in dem_solver.walls with {nv} vertices and "
+                    f"{nt} triangles (the body's surface); build one with "
+                    "mesh_wall_from_body(body, material), pass it in walls=[...] and, if "
+                    "there are several, give wall_index")
+            wall_index = cand[0]
+        if isinstance(wall_index, bool) or not isinstance(wall_index, int | np.integer):
+            raise ValueError(f"wall_index={wall_index!r} must be an int index into "
+                             "dem_solver.walls")
+        wall_index = int(wall_index)
+        if not 0 <= wall_index < len(walls):
+            raise ValueError(f"wall_index={wall_index} is outside [0, {len(walls)}) "
+                             f"(dem_solver has {len(walls)} walls)")
+        wall = walls[wall_index]
+        if not isinstance(wall, MeshWall):
+            raise ValueError(f"dem_solver.walls[{wall_index}] is {type(wall).__name__}, not a "
+                             "MeshWall; build it with mesh_wall_from_body(body, material)")
+        if wall.n_vertices != nv or wall.n_triangles != nt:
+            raise ValueError(
+                f"dem_solver.walls[{wall_index}] has {wall.n_vertices} vertices and "
+                f"{wall.n_triangles} triangles, the body's surface {nv} and {nt}; build the "
+                "wall with mesh_wall_from_body(body, material)")
+        if not np.array_equal(wall.triangles, np.asarray(surface.facets)):
+            raise ValueError(f"dem_solver.walls[{wall_index}] triangles differ from "
+                             "body.surface().facets; build it with mesh_wall_from_body")
+        if wall.rigid:
+            raise ValueError(f"dem_solver.walls[{wall_index}] has a prescribed velocity or "
+                             "angular_velocity; the coupler drives the wall, build it at rest")
+        self.dem = dem_solver
+        self.body = body
+        self.wall = wall
+        self.wall_index = wall_index
+        self.n_nodes = int(body.n_nodes)
+        self.nodal_loads = np.zeros((self.n_nodes, 3))
+        self._avg = ImpulseAverage((self.n_nodes, 3))
+        self._prev = np.zeros((self.n_nodes, 3))  # nodal loads of the last force evaluation
+        self._have_prev = False
+        self.delivered_impulse = np.zeros(3)
+        self.received_impulse = np.zeros(3)
+        self._n_contacts = 0
+        self._surface = surface  # geometry of the wall since the last exchange
+
+    # --- forces ------------------------------------------------------------------
+    def wall_contacts(self):
+        """Contact points [m], triangle ids and forces on the body [N] of this wall, now.
+
+        Returns
+        -------
+        triangle : (m,) int64
+        point : (m, 3) float64 [m]
+        force : (m, 3) float64 [N]
+            Force on the body (minus the force on the particle).
+        """
+        c = self.dem.contacts()
+        sel = np.flatnonzero(np.asarray(c.j) == -1 - self.wall_index)
+        tri = np.asarray(c.triangle)[sel]
+        point = np.asarray(c.point)[sel]
+        force = -np.asarray(c.force)[sel]
+        return tri, point, force
+
+    def sample(self) -> np.ndarray:
+        """Consistent nodal loads of the current wall contact forces, (n_nodes, 3) [N]."""
+        tri, point, force = self.wall_contacts()
+        self._n_contacts = int(tri.size)
+        return self._surface.nodal_forces(tri, point, force)
+
+    # --- the coupler protocol ----------------------------------------------------
+    def accumulate(self, name: str, dt: float) -> None:
+        """After a DEM substep of ``dt`` [s]: add its wall impulse (trapezoid, velocity Verlet)."""
+        if name != "dem":
+            return
+        now = self.sample()
+        start = self._prev if self._have_prev else now
+        load = 0.5 * (start + now)
+        self._avg.add(load, float(dt))
+        self.received_impulse += load.sum(axis=0) * float(dt)
+        self._prev = now
+        self._have_prev = True
+
+    def exchange(self, dt: float) -> None:
+        """Apply the averaged (or current) wall loads to the body, then move the wall to it."""
+        dt = float(dt)
+        current = self.sample()  # forces of the state the next DEM half-kick uses
+        loads = self._avg.mean() if self._avg.duration > 0.0 else current
+        self._avg.reset()
+        self.nodal_loads = np.array(loads)
+        self.body.apply_nodal_forces(self.nodal_loads)
+        self.delivered_impulse += self.nodal_loads.sum(axis=0) * dt
+        surface = self.body.surface()
+        self._surface = surface
+        self.wall.set_motion(vertices=np.array(surface.vertices, dtype=np.float64),
+                             vertex_velocities=np.array(surface.velocities, dtype=np.float64))
+        # the first half-kick of the next substep uses the forces evaluated before the motion
+        self._prev = current
+        self._have_prev = True
+
+    @property
+    def pending_impulse(self) -> np.ndarray:
+        """Impulse [N s] accumulated since the last exchange, not yet given to the body."""
+        return self._avg.impulse.sum(axis=0)
+
+    # --- state and diagnostics ---------------------------------------------------
+    def state(self) -> dict[str, np.ndarray]:
+        """Arrays to restore bitwise with :meth:`load_state`."""
+        avg = self._avg.state()
+        return {"impulse": avg["impulse"], "duration": avg["duration"],
+                "prev": self._prev.copy(), "have_prev": np.array(self._have_prev),
+                "nodal_loads": self.nodal_loads.copy(),
+                "delivered_impulse": self.delivered_impulse.copy(),
+                "received_impulse": self.received_impulse.copy()}
+
+    def load_state(self, state: dict[str, np.ndarray]) -> None:
+        """Restore a :meth:`state` (the body's nodal forces are restored by the body)."""
+        self._avg.load_state({"impulse": state["impulse"], "duration": state["duration"]})
+        self._prev[...] = state["prev"]
+        self._have_prev = bool(state["have_prev"])
+        self.nodal_loads = np.array(state["nodal_loads"], dtype=np.float64)
+        self.delivered_impulse[...] = state["delivered_impulse"]
+        self.received_impulse[...] = state["received_impulse"]
+        self._surface = self.body.surface()  # projection geometry: the body's current surface
+
+    def diagnostics(self) -> dict[str, float]:
+        """Total load on the body [N], impulses [N s], wall contacts at the last sample."""
+        tot = self.nodal_loads.sum(axis=0)
+        pend = self.pending_impulse
+        out = {f"force_on_body_{ax}": float(tot[a]) for a, ax in enumerate("xyz")}
+        out.update({f"delivered_impulse_{ax}": float(self.delivered_impulse[a])
+                    for a, ax in enumerate("xyz")})
+        out.update({f"received_impulse_{ax}": float(self.received_impulse[a])
+                    for a, ax in enumerate("xyz")})
+        out.update({f"pending_impulse_{ax}": float(pend[a]) for a, ax in enumerate("xyz")})
+        out["wall_contacts"] = float(self._n_contacts)
+        return out

@@ -1,0 +1,151 @@
+"""DemFemContact: equal and opposite forces, load transfer through a sphere layer, bad setups."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import dem
+import fem
+from coupling import DemFemContact, Simulation
+from coupling.dem_fem import mesh_wall_from_body
+
+G = 9.81
+L, H = 0.1, 0.05  # block: L x L x H [m], top face at z = H
+R = 0.004  # sphere radius [m]
+KN = 1.0e3  # normal stiffness [N/m]
+
+
+def _materials():
+    # restitution 1: no dashpot. DemSolver.contacts() evaluates a dashpot with the full-step
+    # velocities, the integrator used the half-step ones (docs/dem_fem.md, not done).
+    particle = dem.Material(density=2500.0, youngs_modulus=1e7, poisson_ratio=0.3,
+                            restitution=1.0, friction=0.3)
+    wall = dem.Material(density=2500.0, youngs_modulus=math.inf, poisson_ratio=0.3,
+                        restitution=1.0, friction=0.3)
+    return particle, wall
+
+
+def _block(integrator: str, divisions=(2, 2, 1)) -> fem.ElasticBody:
+    mesh = fem.box_mesh((L, L, H), divisions, element="hex")
+    body = fem.ElasticBody(mesh, fem.ElasticMaterial(1e6, 0.3, 1000.0), order=1,
+                           integrator=integrator)
+    # rollers: z on the bottom, x on x = 0, y on y = 0 (uniaxial stress is exact)
+    body.fix(lambda x: np.isclose(x[2], 0.0), components=[2])
+    body.fix(lambda x: np.isclose(x[0], 0.0), components=[0])
+    body.fix(lambda x: np.isclose(x[1], 0.0), components=[1])
+    return body
+
+
+def _solver(positions, body, velocities=None):
+    particle, wall_mat = _materials()
+    wall = mesh_wall_from_body(body, wall_mat)
+    parts = dem.Particles(np.asarray(positions, dtype=float), np.full(len(positions), R),
+                          particle, velocities=velocities)
+    model = dem.LinearSpringDashpot(normal_stiffness=KN)
+    solver = dem.DemSolver(parts, model, walls=[wall],
+                           domain=dem.Domain(lo=(-0.05, -0.05, -0.05), hi=(0.15, 0.15, 0.15)),
+                           gravity=(0.0, 0.0, -G))
+    return solver
+
+
+def _layer(nx: int) -> np.ndarray:
+    """Four spheres per top face element, symmetric (not on the face diagonals), in equilibrium."""
+    h = L / nx
+    local = [(0.25, 0.5), (0.75, 0.5), (0.5, 0.25), (0.5, 0.75)]
+    mass = 2500.0 * 4.0 / 3.0 * math.pi * R**3
+    delta = mass * G / KN  # static overlap of the linear spring
+    pts = [((i + a) * h, (j + b) * h, H + R - delta)
+           for i in range(nx) for j in range(nx) for a, b in local]
+    return np.array(pts)
+
+
+def test_forces_equal_and_opposite():
+    body = _block("static")
+    rng = np.random.default_rng(1)
+    xy = np.array([[0.02, 0.03], [0.051, 0.07], [0.08, 0.024], [0.033, 0.081]])
+    xy += rng.uniform(-2e-3, 2e-3, xy.shape)
+    pos = np.column_stack([xy, np.full(len(xy), H + R - 2e-5)])
+    solver = _solver(pos, body)
+    cpl = DemFemContact(solver, body)
+    dt = 0.2 * solver.stable_dt()
+    for _ in range(20):
+        tri, point, force = cpl.wall_contacts()
+        assert tri.size == len(pos)
+        d = solver.diagnostics()
+        on_wall = np.array([d[f"wall0_force_{a}"] for a in "xyz"])
+        cpl.exchange(dt)  # no accumulate: the loads of the current contacts
+        on_body = body.external_force().sum(axis=0)
+        body.step(dt)
+        solver.step(dt)
+        # equal and opposite: minus the force on the particles, and the DEM wall force
+        assert np.allclose(on_body, force.sum(axis=0), rtol=1e-12, atol=0)
+        assert np.linalg.norm(on_body - on_wall) <= 1e-12 * np.linalg.norm(on_wall)
+        assert on_body[2] < 0.0
+
+
+@pytest.mark.parametrize(("integrator", "n_sub"), [("newmark", 5), ("central", 1), ("static", 5)])
+def test_impulse_conserved_through_scheduler(integrator, n_sub):
+    body = _block(integrator)
+    pos = _layer(2)
+    pos[:, 2] += 2e-5  # thrown down from just above: impact, then bouncing on the block
+    solver = _solver(pos, body, velocities=np.tile([0.0, 0.0, -0.05], (len(pos), 1)))
+    cpl = DemFemContact(solver, body)
+    mass = solver.particles.masses.sum()
+    p0 = (solver.particles.masses[:, None] * solver.particles.velocities).sum(axis=0)
+    sim = Simulation(dem=solver, fem=body, couplers=[cpl])
+    dt_dem = 0.2 * solver.stable_dt()
+    sim.run(n_steps=60, dt=n_sub * dt_dem, progress=False)
+    p1 = (solver.particles.masses[:, None] * solver.particles.velocities).sum(axis=0)
+    t = solver.time
+    wall_on_particles = p1 - p0 - mass * np.array([0.0, 0.0, -G]) * t
+    assert abs(wall_on_particles[2]) > 1e-4 * mass * G * t  # there was contact
+    scale = mass * G * t
+    # impulse accumulated by the coupler = minus the impulse the particles received
+    assert np.max(np.abs(cpl.received_impulse + wall_on_particles)) <= 1e-10 * scale
+    # no contact at t = 0: what the body got is what was accumulated, less the pending step
+    delivered = cpl.delivered_impulse + cpl.pending_impulse
+    assert np.max(np.abs(delivered - cpl.received_impulse)) <= 1e-12 * scale
+
+
+def test_layer_reaction_equals_weight_and_uniform_stress():
+    nx = 2
+    body = _block("static", divisions=(nx, nx, 2))
+    pos = _layer(nx)
+    solver = _solver(pos, body)
+    cpl = DemFemContact(solver, body)
+    weight = solver.particles.masses.sum() * G
+    cpl.exchange(1e-4)
+    body.step(1e-4)
+    reaction = body.reaction_forces().sum(axis=0)
+    assert abs(reaction[2] - weight) <= 1e-10 * weight
+    assert np.all(np.abs(reaction[:2]) <= 1e-10 * weight)
+    szz = body.stress(at="quadrature")[..., 2, 2]
+    pressure = weight / (L * L)
+    assert np.max(np.abs(szz + pressure)) <= 1e-8 * pressure
+    assert cpl.diagnostics()["wall_contacts"] == len(pos)
+
+
+def test_bad_setups_raise_value_error():
+    body = _block("static")
+    particle, wall_mat = _materials()
+    plane = dem.PlaneWall((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), wall_mat)
+    wall = mesh_wall_from_body(body, wall_mat)
+    parts = dem.Particles(np.array([[0.05, 0.05, H + 2 * R]]), np.array([R]), particle)
+    model = dem.LinearSpringDashpot(normal_stiffness=KN)
+    solver = dem.DemSolver(parts, model, walls=[plane, wall],
+                           domain=dem.Domain(lo=(-0.05, -0.05, -0.05), hi=(0.15, 0.15, 0.15)))
+    with pytest.raises(ValueError, match="not a MeshWall"):
+        DemFemContact(solver, body, wall_index=0)
+    with pytest.raises(ValueError, match="outside"):
+        DemFemContact(solver, body, wall_index=5)
+    with pytest.raises(ValueError, match="no 'surface'"):
+        DemFemContact(solver, object())
+    with pytest.raises(ValueError, match="no 'surface'"):
+        mesh_wall_from_body(object(), wall_mat)
+    other = _block("static", divisions=(3, 3, 1))
+    with pytest.raises(ValueError, match="mesh walls"):
+        DemFemContact(solver, other)
+    assert DemFemContact(solver, body).wall_index == 1
