@@ -219,6 +219,7 @@ class DemFemContact:
         self._avg = ImpulseAverage((self.n_nodes, 3))
         self._prev = np.zeros((self.n_nodes, 3))  # nodal loads of the last force evaluation
         self._have_prev = False
+        self._prev_is_now = False  # _prev is the sample of the current DEM state
         self.delivered_impulse = np.zeros(3)
         self.received_impulse = np.zeros(3)
         self._n_contacts = 0
@@ -260,11 +261,13 @@ class DemFemContact:
         self.received_impulse += load.sum(axis=0) * float(dt)
         self._prev = now
         self._have_prev = True
+        self._prev_is_now = True
 
     def exchange(self, dt: float) -> None:
         """Apply the averaged (or current) wall loads to the body, then move the wall to it."""
         dt = float(dt)
-        current = self.sample()  # forces of the state the next DEM half-kick uses
+        # forces of the state the next DEM half-kick uses (the last substep's sample if any)
+        current = self._prev if self._prev_is_now else self.sample()
         loads = self._avg.mean() if self._avg.duration > 0.0 else current
         self._avg.reset()
         self.nodal_loads = np.array(loads)
@@ -277,6 +280,7 @@ class DemFemContact:
         # the first half-kick of the next substep uses the forces evaluated before the motion
         self._prev = current
         self._have_prev = True
+        self._prev_is_now = False  # the wall moved: _prev stays the start of the next substep
 
     @property
     def pending_impulse(self) -> np.ndarray:
@@ -289,6 +293,7 @@ class DemFemContact:
         avg = self._avg.state()
         return {"impulse": avg["impulse"], "duration": avg["duration"],
                 "prev": self._prev.copy(), "have_prev": np.array(self._have_prev),
+                "prev_is_now": np.array(self._prev_is_now),
                 "nodal_loads": self.nodal_loads.copy(),
                 "delivered_impulse": self.delivered_impulse.copy(),
                 "received_impulse": self.received_impulse.copy()}
@@ -298,6 +303,7 @@ class DemFemContact:
         self._avg.load_state({"impulse": state["impulse"], "duration": state["duration"]})
         self._prev[...] = state["prev"]
         self._have_prev = bool(state["have_prev"])
+        self._prev_is_now = bool(state["prev_is_now"])
         self.nodal_loads = np.array(state["nodal_loads"], dtype=np.float64)
         self.delivered_impulse[...] = state["delivered_impulse"]
         self.received_impulse[...] = state["received_impulse"]

@@ -149,3 +149,39 @@ def test_bad_setups_raise_value_error():
     with pytest.raises(ValueError, match="mesh walls"):
         DemFemContact(solver, other)
     assert DemFemContact(solver, body).wall_index == 1
+
+
+def _bouncing(integrator="newmark"):
+    body = _block(integrator)
+    pos = _layer(2)
+    pos[:, 2] += 2e-5
+    solver = _solver(pos, body, velocities=np.tile([0.0, 0.0, -0.05], (len(pos), 1)))
+    cpl = DemFemContact(solver, body)
+    return Simulation(dem=solver, fem=body, couplers=[cpl]), solver, body, cpl
+
+
+def test_checkpoint_restart_is_bitwise(tmp_path):
+    sim, solver, body, cpl = _bouncing()
+    dt = 5 * 0.2 * solver.stable_dt()
+    sim.run(n_steps=30, dt=dt, progress=False)
+    ref_x, ref_u = solver.particles.positions.copy(), body.displacement.copy()
+    ref_imp = cpl.received_impulse.copy()
+    assert ref_imp[2] < 0.0  # the spheres hit the block
+
+    sim, solver, body, cpl = _bouncing()
+    sim.run(n_steps=15, dt=dt, output=tmp_path, checkpoint_every_steps=15, progress=False)
+    ckpt = sorted(tmp_path.glob("checkpoint_*.npz"))[-1]
+    sim, solver, body, cpl = _bouncing()
+    sim.run(n_steps=15, dt=dt, restart=ckpt, progress=False)
+    assert solver.time == pytest.approx(30 * dt, rel=1e-12)
+    assert np.array_equal(solver.particles.positions, ref_x)
+    assert np.array_equal(body.displacement, ref_u)
+    assert np.array_equal(cpl.received_impulse, ref_imp)
+
+
+def test_finite_wall_modulus_warns(caplog):
+    body = _block("static")
+    particle, _ = _materials()
+    with caplog.at_level("WARNING", logger="coupling.dem_fem"):
+        mesh_wall_from_body(body, particle)
+    assert "counted twice" in caplog.text
