@@ -28,8 +28,8 @@ def _materials():
     return particle, wall
 
 
-def _block(integrator: str, divisions=(2, 2, 1)) -> fem.ElasticBody:
-    mesh = fem.box_mesh((L, L, H), divisions, element="hex")
+def _block(integrator: str, divisions=(2, 2, 1), element="hex") -> fem.ElasticBody:
+    mesh = fem.box_mesh((L, L, H), divisions, element=element)
     body = fem.ElasticBody(mesh, fem.ElasticMaterial(1e6, 0.3, 1000.0), order=1,
                            integrator=integrator)
     # rollers: z on the bottom, x on x = 0, y on y = 0 (uniaxial stress is exact)
@@ -110,10 +110,23 @@ def test_impulse_conserved_through_scheduler(integrator, n_sub):
     assert np.max(np.abs(delivered - cpl.received_impulse)) <= 1e-12 * scale
 
 
-def test_layer_reaction_equals_weight_and_uniform_stress():
+def _on_top_centroids(body) -> np.ndarray:
+    """One sphere in static overlap at the centroid of each (equal-area) top-face triangle."""
+    surf = body.surface()
+    c = surf.vertices[surf.facets].mean(axis=1)
+    top = c[np.isclose(c[:, 2], H)]
+    mass = 2500.0 * 4.0 / 3.0 * math.pi * R**3
+    top[:, 2] = H + R - mass * G / KN
+    return top
+
+
+@pytest.mark.parametrize("element", ["hex", "tet"])
+def test_layer_reaction_equals_weight_and_uniform_stress(element):
     nx = 2
-    body = _block("static", divisions=(nx, nx, 2))
-    pos = _layer(nx)
+    body = _block("static", divisions=(nx, nx, 2), element=element)
+    # hex: four symmetric spheres per bilinear face; tet: one at each triangle's centroid.
+    # Either way the consistent nodal loads are those of a uniform pressure.
+    pos = _layer(nx) if element == "hex" else _on_top_centroids(body)
     solver = _solver(pos, body)
     cpl = DemFemContact(solver, body)
     weight = solver.particles.masses.sum() * G
