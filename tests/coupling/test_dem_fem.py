@@ -28,9 +28,10 @@ def _materials():
     return particle, wall
 
 
-def _block(integrator: str, divisions=(2, 2, 1), element="hex") -> fem.ElasticBody:
+def _block(integrator: str, divisions=(2, 2, 1), element="hex", order=1,
+           youngs_modulus=1e6) -> fem.ElasticBody:
     mesh = fem.box_mesh((L, L, H), divisions, element=element)
-    body = fem.ElasticBody(mesh, fem.ElasticMaterial(1e6, 0.3, 1000.0), order=1,
+    body = fem.ElasticBody(mesh, fem.ElasticMaterial(youngs_modulus, 0.3, 1000.0), order=order,
                            integrator=integrator)
     # rollers: z on the bottom, x on x = 0, y on y = 0 (uniaxial stress is exact)
     body.fix(lambda x: np.isclose(x[2], 0.0), components=[2])
@@ -86,9 +87,15 @@ def test_forces_equal_and_opposite():
         assert on_body[2] < 0.0
 
 
-@pytest.mark.parametrize(("integrator", "n_sub"), [("newmark", 5), ("central", 1), ("static", 5)])
-def test_impulse_conserved_through_scheduler(integrator, n_sub):
-    body = _block(integrator)
+@pytest.mark.parametrize(("integrator", "n_sub", "fem_kw"), [
+    ("newmark", 5, {}),  # DEM subcycled 5x
+    ("central", 1, {}),  # both at the DEM step
+    ("static", 5, {}),
+    # stiff P2 body: the FE is subcycled (2 central steps per DEM step)
+    ("central", 1, {"element": "tet", "order": 2, "youngs_modulus": 1e9}),
+])
+def test_impulse_conserved_through_scheduler(integrator, n_sub, fem_kw):
+    body = _block(integrator, **fem_kw)
     pos = _layer(2)
     pos[:, 2] += 2e-5  # thrown down from just above: impact, then bouncing on the block
     solver = _solver(pos, body, velocities=np.tile([0.0, 0.0, -0.05], (len(pos), 1)))
@@ -98,6 +105,8 @@ def test_impulse_conserved_through_scheduler(integrator, n_sub):
     sim = Simulation(dem=solver, fem=body, couplers=[cpl])
     dt_dem = 0.2 * solver.stable_dt()
     sim.run(n_steps=60, dt=n_sub * dt_dem, progress=False)
+    if fem_kw:
+        assert body.n_steps > solver.step_count  # the FE body was the subcycled one
     p1 = (solver.particles.masses[:, None] * solver.particles.velocities).sum(axis=0)
     t = solver.time
     wall_on_particles = p1 - p0 - mass * np.array([0.0, 0.0, -G]) * t
