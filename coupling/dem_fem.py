@@ -29,7 +29,12 @@ impulse the particles receive from the wall over a substep is
 ``h (F_start + F_end) / 2`` with ``F_start`` the force of the previous
 evaluation; the coupler accumulates exactly that (trapezoid of the nodal
 loads, in :class:`coupling.interface.ImpulseAverage`) and hands the average
-to the body at the next exchange. The impulse the body receives over a
+to the body at the next exchange. The samples taken after a substep evaluate the dashpots
+with the half-step velocities that the DEM's force evaluation used
+(:meth:`DemFemContact.wall_contacts` with ``dt``), so they are the forces the
+particles were integrated with; the exception is a sliding contact with a
+tangential dashpot, which ``DemSolver.contacts()`` re-caps slightly
+differently (docs/dem_fem.md). The impulse the body receives over a
 macro step is then minus the impulse the particles received from it over
 the previous macro step, to round-off: the forces are equal and opposite
 summed over any run, with a lag of one macro step (the load of the last
@@ -226,8 +231,17 @@ class DemFemContact:
         self._surface = surface  # geometry of the wall since the last exchange
 
     # --- forces ------------------------------------------------------------------
-    def wall_contacts(self):
+    def wall_contacts(self, dt: float | None = None):
         """Contact points [m], triangle ids and forces on the body [N] of this wall, now.
+
+        Parameters
+        ----------
+        dt : float [s], optional
+            Length of the DEM step just taken. Given, the dashpots are evaluated
+            with the half-step velocities ``v - dt/2 F/m``, ``w - dt/2 T/I`` the
+            velocity Verlet force evaluation used, so the forces are those the
+            particles were integrated with (to round-off); without it, with the
+            current (full-step) velocities.
 
         Returns
         -------
@@ -236,16 +250,35 @@ class DemFemContact:
         force : (m, 3) float64 [N]
             Force on the body (minus the force on the particle).
         """
-        c = self.dem.contacts()
+        c = self._contacts(dt)
         sel = np.flatnonzero(np.asarray(c.j) == -1 - self.wall_index)
         tri = np.asarray(c.triangle)[sel]
         point = np.asarray(c.point)[sel]
         force = -np.asarray(c.force)[sel]
         return tri, point, force
 
-    def sample(self) -> np.ndarray:
-        """Consistent nodal loads of the current wall contact forces, (n_nodes, 3) [N]."""
-        tri, point, force = self.wall_contacts()
+    def _contacts(self, dt: float | None):
+        """``dem_solver.contacts()``, with half-step velocities when ``dt`` is given."""
+        p = getattr(self.dem, "arrays", None)
+        if dt is None or p is None or not hasattr(p, "f"):
+            return self.dem.contacts()
+        v, w = p.v.copy(), p.w.copy()
+        free = np.asarray(p.free, dtype=bool)
+        h = 0.5 * float(dt)
+        try:
+            p.v[...] = v - h * p.f * p.inv_mass[:, None]
+            p.w[free] = w[free] - h * p.t[free] * p.inv_inertia[free, None]
+            return self.dem.contacts()
+        finally:
+            p.v[...] = v
+            p.w[...] = w
+
+    def sample(self, dt: float | None = None) -> np.ndarray:
+        """Consistent nodal loads of the current wall contact forces, (n_nodes, 3) [N].
+
+        ``dt``: see :meth:`wall_contacts`.
+        """
+        tri, point, force = self.wall_contacts(dt)
         self._n_contacts = int(tri.size)
         return self._surface.nodal_forces(tri, point, force)
 
@@ -254,7 +287,7 @@ class DemFemContact:
         """After a DEM substep of ``dt`` [s]: add its wall impulse (trapezoid, velocity Verlet)."""
         if name != "dem":
             return
-        now = self.sample()
+        now = self.sample(dt)
         start = self._prev if self._have_prev else now
         load = 0.5 * (start + now)
         self._avg.add(load, float(dt))

@@ -18,13 +18,13 @@ R = 0.004  # sphere radius [m]
 KN = 1.0e3  # normal stiffness [N/m]
 
 
-def _materials():
-    # restitution 1: no dashpot. DemSolver.contacts() evaluates a dashpot with the full-step
-    # velocities, the integrator used the half-step ones (docs/dem_fem.md, not done).
+def _materials(restitution=1.0):
+    # restitution 1 (no dashpot) unless asked: a sliding contact with a tangential dashpot is
+    # not reproduced to round-off by DemSolver.contacts() (docs/dem_fem.md, not done)
     particle = dem.Material(density=2500.0, youngs_modulus=1e7, poisson_ratio=0.3,
-                            restitution=1.0, friction=0.3)
+                            restitution=restitution, friction=0.3)
     wall = dem.Material(density=2500.0, youngs_modulus=math.inf, poisson_ratio=0.3,
-                        restitution=1.0, friction=0.3)
+                        restitution=restitution, friction=0.3)
     return particle, wall
 
 
@@ -40,8 +40,8 @@ def _block(integrator: str, divisions=(2, 2, 1), element="hex", order=1,
     return body
 
 
-def _solver(positions, body, velocities=None):
-    particle, wall_mat = _materials()
+def _solver(positions, body, velocities=None, restitution=1.0):
+    particle, wall_mat = _materials(restitution)
     wall = mesh_wall_from_body(body, wall_mat)
     parts = dem.Particles(np.asarray(positions, dtype=float), np.full(len(positions), R),
                           particle, velocities=velocities)
@@ -207,3 +207,23 @@ def test_finite_wall_modulus_warns(caplog):
     with caplog.at_level("WARNING", logger="coupling.dem_fem"):
         mesh_wall_from_body(body, particle)
     assert "counted twice" in caplog.text
+
+
+@pytest.mark.parametrize("integrator", ["newmark", "central"])
+def test_impulse_conserved_with_dashpots(integrator):
+    """Restitution 0.5: the dashpots are evaluated with the half-step velocities."""
+    body = _block(integrator)
+    pos = _layer(2)
+    pos[:, 2] += 2e-5
+    solver = _solver(pos, body, velocities=np.tile([0.01, -0.02, -0.05], (len(pos), 1)),
+                     restitution=0.5)
+    cpl = DemFemContact(solver, body)
+    masses = solver.particles.masses
+    p0 = (masses[:, None] * solver.particles.velocities).sum(axis=0)
+    sim = Simulation(dem=solver, fem=body, couplers=[cpl])
+    sim.run(n_steps=12, dt=5 * 0.2 * solver.stable_dt(), progress=False)  # impact, no sliding
+    p1 = (masses[:, None] * solver.particles.velocities).sum(axis=0)
+    wall_on_particles = p1 - p0 - masses.sum() * np.array([0.0, 0.0, -G]) * solver.time
+    assert wall_on_particles[2] > 0.0
+    err = np.max(np.abs(cpl.received_impulse + wall_on_particles))
+    assert err <= 1e-12 * np.max(np.abs(wall_on_particles))
