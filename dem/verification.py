@@ -423,9 +423,10 @@ def momentum_conservation(n_steps: int = 20_000) -> list[dict]:
     solver.advance(solver.stable_dt(), n_steps)
     d = solver.diagnostics()
     p1 = np.array([d[f"momentum_{a}"] for a in "xyz"])
+    # collisions did happen: energy was dissipated by damping and friction
     return [_record("momentum_conservation", "momentum_change_over_sum_m_v",
                     float(np.max(np.abs(p1 - p0))) / scale, 0.0, 1e-13, t0,
-                    contacts_seen=d["contacts"], n_steps=n_steps)]
+                    dissipated_J=d["dissipated"], n_steps=n_steps)]
 
 
 # --- rolling resistance -------------------------------------------------------------------

@@ -30,3 +30,9 @@ def test_sweep_writes_curves(tmp_path, monkeypatch):
     errors = [float(r.split(",")[1]) for r in rows]
     # finer steps are more accurate: the error falls with steps per contact
     assert errors[-1] < errors[0]
+
+
+def test_momentum_case_has_collisions():
+    rec = verification.momentum_conservation(n_steps=20_000)[0]
+    # the conservation claim is only meaningful if particles collided and lost energy
+    assert rec["params"]["dissipated_J"] > 0
