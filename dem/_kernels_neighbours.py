@@ -29,6 +29,34 @@ def wrap_periodic(x, image, lo, length, periodic):
 
 
 @njit(**HOT)
+def separation(x, i, j, dom):
+    """``x_i - x_j`` [m] as three floats, minimum image on the periodic axes of ``dom``.
+
+    For the diagnostics and output kernels; the hot pair loops keep their own
+    inlined copy of these lines (measured faster there).
+    """
+    d0 = x[i, 0] - x[j, 0]
+    d1 = x[i, 1] - x[j, 1]
+    d2 = x[i, 2] - x[j, 2]
+    if dom.periodic[0]:
+        if d0 > dom.half[0]:
+            d0 -= dom.length[0]
+        elif d0 < -dom.half[0]:
+            d0 += dom.length[0]
+    if dom.periodic[1]:
+        if d1 > dom.half[1]:
+            d1 -= dom.length[1]
+        elif d1 < -dom.half[1]:
+            d1 += dom.length[1]
+    if dom.periodic[2]:
+        if d2 > dom.half[2]:
+            d2 -= dom.length[2]
+        elif d2 < -dom.half[2]:
+            d2 += dom.length[2]
+    return d0, d1, d2
+
+
+@njit(**HOT)
 def bin_particles(x, lo, inv_cell, ncell, cell_of, cell_start, cursor, cell_order):
     """Counting sort of particles into cells.
 

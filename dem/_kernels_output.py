@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit
 
 from ._config import HOT
 from ._kernels_contact import contact_force
+from ._kernels_neighbours import separation
 
 
 @njit(**HOT)
@@ -20,17 +20,9 @@ def count_contacts(p, nl, wl, walls, dom):
     for i in range(x.shape[0]):
         for k in range(nl.start[i], nl.start[i + 1]):
             j = nl.nbr[k]
-            d2 = 0.0
-            for a in range(3):
-                d = x[i, a] - x[j, a]
-                if dom.periodic[a]:
-                    if d > dom.half[a]:
-                        d -= dom.length[a]
-                    elif d < -dom.half[a]:
-                        d += dom.length[a]
-                d2 += d * d
+            d0, d1, d2 = separation(x, i, j, dom)
             rs = p.radius[i] + p.radius[j]
-            if d2 < rs * rs:
+            if d0 * d0 + d1 * d1 + d2 * d2 < rs * rs:
                 n_pp += 1
         for k in range(wl.start[i], wl.start[i + 1]):
             q = wl.cols[k]
@@ -60,15 +52,7 @@ def fill_contacts(p, nl, wl, walls, dom, flags, params, dt, ci, cj, point, norma
     for i in range(x.shape[0]):
         for k in range(nl.start[i], nl.start[i + 1]):
             j = nl.nbr[k]
-            d = np.empty(3)
-            for a in range(3):
-                dd = x[i, a] - x[j, a]
-                if dom.periodic[a]:
-                    if dd > dom.half[a]:
-                        dd -= dom.length[a]
-                    elif dd < -dom.half[a]:
-                        dd += dom.length[a]
-                d[a] = dd
+            d = separation(x, i, j, dom)
             rs = p.radius[i] + p.radius[j]
             r = math.sqrt(d[0] * d[0] + d[1] * d[1] + d[2] * d[2])
             if r >= rs:

@@ -26,6 +26,7 @@ from ._kernels_contact import (
     contact_force,
     elastic_energy,
 )
+from ._kernels_neighbours import separation
 
 OK, REBUILD, NAN, OVERLAP = 0, 1, 2, 3
 
@@ -561,15 +562,8 @@ def contact_energy(p, nl, wl, walls, dom, flags, params):
     for i in range(x.shape[0]):
         for k in range(nl.start[i], nl.start[i + 1]):
             j = nl.nbr[k]
-            d2 = 0.0
-            for a in range(3):
-                d = x[i, a] - x[j, a]
-                if dom.periodic[a]:
-                    if d > dom.half[a]:
-                        d -= dom.length[a]
-                    elif d < -dom.half[a]:
-                        d += dom.length[a]
-                d2 += d * d
+            s0, s1, s2 = separation(x, i, j, dom)
+            d2 = s0 * s0 + s1 * s1 + s2 * s2
             rsum = p.radius[i] + p.radius[j]
             if d2 < rsum * rsum:
                 delta = rsum - math.sqrt(d2)
